@@ -38,10 +38,17 @@ class TermPlan:
     from_roles: bool
     gate: ir.Expr | None = None
     gate_stage_rule: str | None = None  # "grasp, transport" or "*" - which rule matched
+    key: str | None = None  # "place[can_1,trash_can]" when a component has several terms
+
+    @property
+    def name(self) -> str:
+        """The term's name in reward outputs and logs: the component, unless it repeats."""
+        return self.key or self.component
 
     def to_json(self, roles: Mapping[str, RoleResult]) -> dict:
         return {
             "component": self.component,
+            "name": self.name,
             "index": self.index,
             "args": list(self.args),
             "entities": [entity_of(a, roles, self.from_roles) for a in self.args],
@@ -458,9 +465,14 @@ class _Compilation:
                     f"'{failure.name}' declares {list(declared)}; the descriptor's is used"
                 )
         wanted: list[tuple[int, str, ir.BindDecl | None]] = []
+        task_terms: list[TermPlan] = []
         for index, (comp, m) in enumerate(zip(task.component_names, selection)):
-            if m:
-                wanted.append((index, comp, failure.bind_for(comp)))
+            if not m:
+                continue
+            if self.variant == "M2" and task.binds_for(comp):
+                task_terms += task_level_terms(task, comp, index)
+                continue
+            wanted.append((index, comp, failure.bind_for(comp)))
         binder = Binder(self.spec, task)
         solver = RoleSolver(binder, failure, pool, {**vocab.names})
         needed = [a.name for _, _, b in wanted if b is not None for a in b.args]
@@ -468,20 +480,20 @@ class _Compilation:
         roles = assignment.roles
         if assignment.truncated:
             self.notes.append(f"role enumeration stopped at {len(assignment.assignments)} assignments")
-        terms: list[TermPlan] = []
+        terms: list[TermPlan] = list(task_terms)
         users: dict[str, list[str]] = {}
         for _, comp, bind in wanted:
             for arg in bind.args if bind is not None else ():
                 users.setdefault(arg.name, []).append(comp)
         reported: set[str] = set()
         for index, comp, bind in wanted:
+            if self.variant == "M2":
+                self.notes.append(
+                    f"M2: task '{task.name}' declares no task-level bind for '{comp}'; "
+                    + ("the failure's binding is used" if bind else "left out")
+                )
             if bind is None:
-                task_bind = task.bind_for(comp) if self.variant == "M2" else None
-                if task_bind is not None:
-                    terms.append(TermPlan(comp, index, tuple(a.name for a in task_bind.args), False))
-                    continue
                 if self.variant == "M2":
-                    self.notes.append(f"M2: component '{comp}' has no binding here; left out")
                     continue
                 self.reject(
                     "missing_role", f"$.reward_mask[{index}]", 1,
@@ -518,6 +530,7 @@ class _Compilation:
             if self.variant in ("M4", "potential"):
                 gate, rule = select_gate(bind, stage)
             terms.append(TermPlan(comp, index, tuple(a.name for a in bind.args), True, gate, rule))
+        terms.sort(key=lambda t: t.index)  # stable: task-level terms keep their order
         # a role reported twice (used by two components) is one reason
         self.reasons = _dedupe_reasons(self.reasons)
         if not terms and (not wanted or self.variant == "M2"):
@@ -527,6 +540,28 @@ class _Compilation:
                 "set the mask entry of a component this failure binds to 1",
             )
         return roles, tuple(terms)
+
+
+def task_level_terms(task: ir.TaskDecl, comp: str, index: int) -> list[TermPlan]:
+    """M2's terms for one component: each task-level bind, once per instance of its class.
+
+    A class argument stands for every instance (the paper's task-level entities E_l), so
+    ``bind place(can, trash_can)`` gives ``place[can_1,trash_can]`` .. ``place[can_3,trash_can]``.
+    Repeated entity tuples count once; with a single term the name stays the component's.
+    """
+    tuples: list[tuple[str, ...]] = []
+    for bind in task.binds_for(comp):
+        expanded: list[tuple[str, ...]] = [()]
+        for arg in bind.args:
+            klass = task.klass(arg.name)
+            names = klass.instances if klass is not None else (arg.name,)
+            expanded = [t + (n,) for t in expanded for n in names]
+        tuples += [t for t in expanded if t not in tuples]
+    several = len(tuples) > 1
+    return [
+        TermPlan(comp, index, t, False, key=f"{comp}[{','.join(t)}]" if several else None)
+        for t in tuples
+    ]
 
 
 def select_gate(bind: ir.BindDecl, stage: str) -> tuple[ir.Expr | None, str | None]:
@@ -611,6 +646,7 @@ def _with_fingerprint(spec: ir.Spec, plan: Plan) -> Plan:
         "terms": [
             [t.component, t.index, list(t.args), t.from_roles,
              ir.strip_spans(t.gate) if t.gate is not None else None]
+            + ([t.key] if t.key is not None else [])  # M3/M4 fingerprints stay as they were
             for t in plan.terms
         ],
     }

@@ -280,8 +280,9 @@ class TaskDecl(Node):
     def klass(self, name: str) -> ClassDecl | None:
         return next((c for c in self.classes if c.name == name), None)
 
-    def bind_for(self, component: str) -> BindDecl | None:
-        return next((b for b in self.binds if b.component.name == component), None)
+    def binds_for(self, component: str) -> tuple[BindDecl, ...]:
+        """The task-level binds of a component: several may sum, one term per instance each."""
+        return tuple(b for b in self.binds if b.component.name == component)
 
 
 class Module(Node):

@@ -109,7 +109,7 @@ class _Bundle:
             if t.gate is not None:
                 names = dict(zip(t.args, args)) if t.from_roles else {}
                 gate = binder.bind(t.gate, {**assignment, **names})
-            self.terms.append(_BoundTerm(t.component, phi, gate))
+            self.terms.append(_BoundTerm(t.name, phi, gate))
             reads = reads | phi.reads | (gate.reads if gate else NO_REQUIREMENTS)
         self.reads = reads
         self.keys = tuple(sorted(reads.keys))
@@ -394,7 +394,7 @@ class CompiledReward:
         n = _batch_len(state)
         potential = self.variant == "potential"
         ops = ARRAY
-        names = [t.component for t in self.plan.terms]
+        names = [t.name for t in self.plan.terms]
         fields: dict[str, dict[str, np.ndarray]] = {k: {} for k in _TERM_FIELDS}
         total = np.zeros(n)
         for index, bundle in self._groups:

@@ -110,8 +110,12 @@ def test_every_variant_compiles_from_the_same_descriptor():
     plans = {v: compile_plan(veg(), BROCCOLI, variant=v) for v in VARIANTS}
     assert all(t.gate is None for t in plans["M3"].terms)
     assert any(t.gate is not None for t in plans["M4"].terms)
-    # M2 uses the task-level mask (dist, grasp, place) instead of the failure's
-    assert [t.component for t in plans["M2"].terms] == ["dist", "grasp", "place"]
+    # M2 uses the task-level mask (dist, grasp, place) and binds, over every vegetable (E_l)
+    m2 = plans["M2"].terms
+    assert [t.component for t in m2] == ["dist"] * 7 + ["grasp"] * 7 + ["place"] * 7
+    assert not any(t.from_roles for t in m2)
+    assert len({t.name for t in m2}) == len(m2)
+    assert "place[corn_2,right_red_dish]" in {t.name for t in m2}
     assert len({p.fingerprint for p in plans.values()}) == len(VARIANTS)
 
 

@@ -10,8 +10,9 @@ from __future__ import annotations
 import json
 import os
 
-from recospec.compiler import compile_plan, spec_fingerprint
 from states import ROOT, spec_of
+
+from recospec.compiler import compile_plan, spec_fingerprint
 
 GOLDEN = ROOT / "tests/golden/fingerprints.json"
 DESCRIPTORS = {

@@ -93,7 +93,7 @@ def _task(task: ir.TaskDecl) -> list[Diagnostic]:
     out += _unique(f"failure in task {t}", ((f.name, f) for f in task.failures))
     out += _unique(f"entry in the components of task {t}", ((c.name, c) for c in task.components))
     out += _unique(f"regularizer in task {t}", ((r.name, r) for r in task.regularization))
-    out += _unique(f"task-level bind of task {t}", ((b.component.name, b) for b in task.binds))
+    out += _unique(f"task-level bind of task {t}", ((_bind_key(b), b) for b in task.binds))
     out += _unique("goal for an entity", _goal_sources(task))
     for f in task.failures:
         out += _unique(f"role in failure '{f.name}'", ((r.name, r) for r in f.roles))
@@ -137,3 +137,8 @@ def _labels(what: str, items) -> list[Diagnostic]:
                 )
             owner.setdefault(key, name)
     return out
+
+
+def _bind_key(bind: ir.BindDecl) -> str:
+    """Task-level binds of one component may repeat with other arguments (M2 sums them)."""
+    return f"{bind.component.name}({', '.join(a.name for a in bind.args)})"

@@ -99,6 +99,7 @@ def _bind_args(task: ir.TaskDecl) -> list[Diagnostic]:
     symbols = task_symbols(task)
     out = []
     for failure, bind in all_binds(task):
+        classes_seen: list[str] = []
         for arg in bind.args:
             if failure is not None:
                 if failure.role(arg.name) is None:
@@ -115,14 +116,19 @@ def _bind_args(task: ir.TaskDecl) -> list[Diagnostic]:
                     )
                 )
             elif sym.origin == "class":
-                out.append(
-                    error(
-                        "class-as-value",
-                        f"expected an entity, found class '{arg.name}'",
-                        arg,
-                        f"a task-level bind takes concrete entities, such as {arg.name}_1",
+                # one class per task-level bind: one term per instance (M2's entities E_l)
+                if classes_seen:
+                    out.append(
+                        error(
+                            "class-as-value",
+                            f"expected at most one class in a task-level bind, found "
+                            f"'{classes_seen[0]}' and '{arg.name}'",
+                            arg,
+                            f"a bind makes one term per instance of one class; name instances "
+                            f"of the other, such as {arg.name}_1",
+                        )
                     )
-                )
+                classes_seen.append(arg.name)
     return out
 
 

@@ -40,7 +40,8 @@ def register(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--base", default=None, metavar="MODULE:CALLABLE",
                         help="base-policy factory, called with the task env")
     parser.add_argument("--xyz-scale", type=float, default=0.25)
-    parser.add_argument("--gripper-scale", type=float, default=2.0)
+    parser.add_argument("--gripper-scale", type=float, default=0.5,
+                        help="residual scale of the gripper dimension (default 0.5, for a +-0.2 base)")
     parser.add_argument("--device", default="cpu", help="torch device (cpu, cuda)")
     parser.add_argument("--no-tensorboard", action="store_true")
     parser.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",

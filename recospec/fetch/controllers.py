@@ -14,8 +14,8 @@ commands from overpowering a residual ``a = clip(a_b + beta * scale * a_r)`` (fa
   (docs/fetch.md). The base commands ``+GRIP_COMMAND`` (open) or ``-GRIP_COMMAND`` (close),
   0.2 by default, never +-1: the fingers do what ``sign(a_b[3] + beta * scale_g * a_r[3])``
   says, so a residual whose gripper contribution exceeds 0.2 against the base flips the
-  fingers (``|a_r[3]| > 0.8`` at the paper's uniform scale 0.25; ``> 0.1`` at
-  ``recospec.train``'s gripper scale 2.0). ``ScriptedBasePolicy(gripper_command=...)`` changes
+  fingers (``|a_r[3]| > 0.8`` at the paper's uniform scale 0.25; ``> 0.4`` at
+  ``recospec.train``'s gripper scale 0.5). ``ScriptedBasePolicy(gripper_command=...)`` changes
   it. While it reaches down to an object the base holds the fingers only as far open as the
   object needs (``Phase.opening``): the command is then ``opening - current opening``, clipped
   to +-``GRIP_COMMAND``, which the servo turns into that opening (and near 0 once there).

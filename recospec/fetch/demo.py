@@ -138,7 +138,7 @@ def run_demo(task: str, failure: str | None = None, *, seed: int = 0,
         shots = set(np.linspace(0, steps, frames).round().astype(int).tolist())
         images = [(0, result.qscore_start, env.render())] if 0 in shots else []
         rows = []
-        terms = [t.component for t in checked.plan.terms]
+        terms = [t.name for t in checked.plan.terms]
         for step in range(1, steps + 1):
             obs, r, terminated, truncated, info = shaped.step(actor.act(obs)[0])
             result.total_reward += float(r)

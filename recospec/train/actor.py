@@ -46,11 +46,12 @@ class ResidualActor:
         if learner not in LEARNERS or not model_path.is_file():
             raise LibraryError(f"expected model.zip and a learner in {sorted(LEARNERS)} in "
                                f"{entry.path}, found {learner!r}")
-        from .residual import ResidualScales
+        from .residual import DEFAULT_SCALE, ResidualScales
 
         model = learner_class(learner).load(model_path, device=device)
         sc = entry.meta.get("residual_scales") or {}
-        scales = ResidualScales.for_space(model.action_space, float(sc.get("xyz", 0.25)),
+        # every entry records its scales; 2.0 was the gripper default before 0.5
+        scales = ResidualScales.for_space(model.action_space, float(sc.get("xyz", DEFAULT_SCALE)),
                                           float(sc.get("gripper", 2.0)))
         return cls(model, load_normalizer(entry.path / "vecnormalize.pkl"), entry.key.label(),
                    scales, learner)

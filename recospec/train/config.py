@@ -15,6 +15,7 @@ from typing import Any
 
 from ..errors import UsageError
 from .descriptors import VARIANTS
+from .residual import GRIPPER_SCALE
 
 ALGOS = ("ppo", "sac")
 
@@ -69,7 +70,7 @@ class TrainConfig:
     resume: bool = False
     specs: tuple[str, ...] = ()
     xyz_scale: float = 0.25
-    gripper_scale: float = 2.0
+    gripper_scale: float = GRIPPER_SCALE
     overrides: dict[str, Any] = field(default_factory=dict)
     tensorboard: bool = True
     progress: bool = True

@@ -6,11 +6,13 @@ action space (a ``Box``: clipped to its bounds). ``beta`` is the dispatcher's 0/
 
 Fetch's gripper command is effectively on/off: the finger servo targets the current opening
 plus the command, so any value above about +0.05 opens fully and any negative value closes
-(docs/fetch.md, facts.md). A residual with the default 0.25 authority can therefore never close
-fingers the base keeps opening with +1. recospec gives the gripper dimension the scale
-``GRIPPER_SCALE = 2.0``: the smallest scale with which a saturated residual overrides either base
-command (``+1 + 2 * -1 = -1`` closes, ``-1 + 2 * +1 = +1`` opens), while a residual near 0
-leaves the base's command alone. The composition stays exactly Eq. 1; only the scale differs.
+(docs/fetch.md, facts.md). The scripted base commands +-0.2 (``GRIP_COMMAND``); with the paper's
+uniform 0.25 a residual would need ``|a_r| > 0.8`` to override it. recospec gives the gripper
+dimension its own scale, ``GRIPPER_SCALE = 0.5``: a saturated residual overrides the base with
+a margin of 0.3 (``-0.2 + 0.5 = +0.3`` opens), the flip needs ``|a_r[3]| > 0.4``, so PPO's early
+exploration noise flips the fingers in fewer steps than a larger scale would, and a residual near
+0 leaves the base's command alone. A base that commands +-1 needs a scale of at least 2
+(``--gripper-scale 2``). The composition stays exactly Eq. 1; only the scale differs.
 """
 
 from __future__ import annotations
@@ -23,7 +25,7 @@ import numpy as np
 from ..errors import UsageError
 
 DEFAULT_SCALE = 0.25  # the paper's default residual scale (x, y, z)
-GRIPPER_SCALE = 2.0  # see the module docstring: full authority over an on/off gripper
+GRIPPER_SCALE = 0.5  # see the module docstring: authority over the base's +-0.2 gripper
 
 
 @dataclass(frozen=True)

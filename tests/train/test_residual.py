@@ -6,6 +6,7 @@ from hypothesis import given
 from hypothesis import strategies as st
 
 from recospec.errors import UsageError
+from recospec.fetch.controllers import GRIP_COMMAND
 from recospec.train.residual import DEFAULT_SCALE, GRIPPER_SCALE, ResidualScales, compose_action
 
 LOW, HIGH = -np.ones(4), np.ones(4)
@@ -39,15 +40,32 @@ def test_beta_zero_is_the_base_projected(a_b, a_r):
                                   np.clip(a_b, LOW, HIGH))
 
 
-@given(st.floats(-1, 1), st.sampled_from([-1.0, 1.0]))
-def test_saturated_gripper_residual_overrides_any_base_command(base_grip, sign):
-    """Fetch's gripper is on/off: with scale 2 a saturated residual decides open or closed."""
+@given(st.floats(-GRIP_COMMAND, GRIP_COMMAND), st.sampled_from([-1.0, 1.0]))
+def test_saturated_gripper_residual_overrides_the_scripted_base(base_grip, sign):
+    """Fetch's gripper is on/off: a saturated residual decides against the base's +-0.2."""
     a_b = np.array([0.0, 0.0, 0.0, base_grip])
     out = compose_action(a_b, np.array([0, 0, 0, sign]), 1, ResidualScales.fetch().array(),
                          LOW, HIGH)
+    assert np.sign(out[3]) == sign
+    assert abs(out[3]) >= GRIPPER_SCALE - GRIP_COMMAND
+
+
+@given(st.floats(-1, 1), st.sampled_from([-1.0, 1.0]))
+def test_gripper_scale_two_overrides_a_saturated_base(base_grip, sign):
+    """The scale a base commanding +-1 needs (``--gripper-scale 2``)."""
+    a_b = np.array([0.0, 0.0, 0.0, base_grip])
+    scales = ResidualScales.fetch(gripper=2.0).array()
+    out = compose_action(a_b, np.array([0, 0, 0, sign]), 1, scales, LOW, HIGH)
     assert np.sign(out[3]) == sign or (out[3] == 0 and base_grip == -sign)
     if abs(base_grip) < 1:
         assert np.sign(out[3]) == sign
+
+
+def test_small_gripper_residual_leaves_the_base_command():
+    a_b = np.array([0.0, 0.0, 0.0, -GRIP_COMMAND])
+    out = compose_action(a_b, np.array([0, 0, 0, 0.35]), 1, ResidualScales.fetch().array(),
+                         LOW, HIGH)
+    assert out[3] < 0
 
 
 def test_default_scales():
