@@ -338,3 +338,41 @@ def test_a_huge_class_is_refused_before_it_is_expanded(tmp_path):
     src.write_text('kind object\ntask t { instruction "x" class c[1000000000000]: object }\n')
     result = load(src)
     assert "out-of-range" in {d.code for d in result.diagnostics}
+
+
+SODA_FAILURES = {"fallen_can_on_table": [1, 1, 1, 0], "dropped_can_on_ground": [1, 1, 1, 0],
+                 "can_held_not_released": [0, 0, 1, 0]}
+
+
+def _soda(failure: str) -> dict:
+    return {"task": "soda_can_disposal", "failure": failure, "stage": "transport",
+            "entities": ["gripper", "soda can", "trash can"], "confidence": 0.9,
+            "reward_mask": SODA_FAILURES[failure]}
+
+
+def test_m2_is_the_same_task_level_reward_for_every_failure():
+    spec = spec_of("soda_can_disposal")
+    seen = {
+        tuple((t.name, t.args, t.from_roles, t.gate) for t in compile_plan(spec, _soda(f), variant="M2").terms)
+        for f in SODA_FAILURES
+    }
+    assert len(seen) == 1
+    (terms,) = seen
+    assert len(terms) == 9 and not any(from_roles or gate for _, _, from_roles, gate in terms)
+
+
+@pytest.mark.parametrize("failure", sorted(SODA_FAILURES))
+def test_m2_and_m3_are_different_rewards(failure):
+    spec = spec_of("soda_can_disposal")
+    m2, m3 = (compile_plan(spec, _soda(failure), variant=v) for v in ("M2", "M3"))
+    assert [t.name for t in m2.terms] != [t.name for t in m3.terms]
+    assert all(t.from_roles for t in m3.terms)
+
+
+def test_m2_falls_back_to_the_failure_binding_and_says_so():
+    text = (ROOT / "specs/soda_can_disposal.reco").read_text().replace(
+        "  bind grasp(gripper, can)\n", "")
+    spec = load_spec(ROOT / "specs/soda_can_disposal.reco", text=text)
+    plan = compile_plan(spec, _soda("fallen_can_on_table"), variant="M2")
+    assert [t.name for t in plan.terms if t.component == "grasp"] == ["grasp"]
+    assert any("no task-level bind for 'grasp'" in n for n in plan.notes)

@@ -6,7 +6,7 @@ import math
 
 import numpy as np
 import pytest
-from hypothesis import given, settings
+from hypothesis import assume, given, settings
 from hypothesis import strategies as st
 from states import any_finite, spec_of, stack, states
 
@@ -283,3 +283,32 @@ def test_a_batched_trigger_checks_the_filter_on_every_row():
     with pytest.raises(DescriptorError) as info:
         reward.reset(stack([can_state(grasp=1.0), can_state(grasp=0.0), can_state(grasp=1.0)]))
     assert info.value.rejection.codes == ("missing_role",)
+
+
+@settings(max_examples=60, deadline=None)
+@given(states("soda_can_disposal"), states("soda_can_disposal"), states("soda_can_disposal"),
+       st.sampled_from(["fallen_can_on_table", "dropped_can_on_ground", "can_held_not_released"]))
+def test_m2_sums_every_component_over_every_can_whatever_failed(trigger, s0, s1, failure):
+    """The paper's R_M2: sum over the task mask and the task-level entities E_l, no gates."""
+    def norm(s, a, b):
+        return float(np.linalg.norm(np.subtract(s["pos"][a], s["pos"][b])))
+
+    cans = ("can_1", "can_2", "can_3")
+    pairs = [("gripper", c) for c in cans] + [(c, "trash_can") for c in cans]
+    assume(all(norm(trigger, a, b) > 1e-6 for a, b in pairs))
+
+    def progress(s, a, b):
+        return max(-1.0, 1.0 - norm(s, a, b) / norm(trigger, a, b))
+
+    expected = sum(
+        progress(s1, a, b) - progress(s0, a, b) for a, b in pairs
+    ) + sum(s1["grasp"]["gripper"][c] - s0["grasp"]["gripper"][c] for c in cans)
+    desc = {**CAN, "failure": failure, "stage": "transport"}
+    reward = compile_descriptor(soda(), desc, variant="M2")
+    reward.reset(trigger)
+    out = reward(s0, None, s1)
+    assert sorted(out.terms) == sorted(
+        [f"dist[gripper,{c}]" for c in cans] + [f"grasp[gripper,{c}]" for c in cans]
+        + [f"place[{c},trash_can]" for c in cans]
+    )
+    assert out.total == pytest.approx(expected, rel=1e-9, abs=1e-9)

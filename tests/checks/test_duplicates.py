@@ -22,3 +22,16 @@ def test_an_alias_colliding_after_normalization_is():
 def test_a_class_goal_and_an_instance_goal_conflict():
     (d,) = diagnose(vary("goal can -> bin\n", "goal can -> bin\n  goal can_2 -> bin\n"))
     assert d.code == "duplicate-name" and "goal for an entity named 'can_2'" in d.message
+
+
+def test_task_level_binds_of_one_component_may_differ_in_their_arguments():
+    text = vary("goal can -> bin\n",
+                "goal can -> bin\n  bind place(can_1, bin)\n  bind place(can_2, bin)\n")
+    assert codes(text) == []
+
+
+def test_the_same_task_level_bind_twice_is_a_duplicate():
+    text = vary("goal can -> bin\n",
+                "goal can -> bin\n  bind place(can, bin)\n  bind place(can, bin)\n")
+    (d,) = diagnose(text)
+    assert d.code == "duplicate-name" and "place(can, bin)" in d.message
