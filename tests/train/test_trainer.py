@@ -159,3 +159,18 @@ def test_sac_entry_records_its_learner(tmp_path):
                          tensorboard=False), base=BASE)
     assert entry.meta["learner"] == "sac" and entry.steps == 40
     assert PolicyLibrary(tmp_path).load(entry.key, SPEC).act(np.zeros(8)).shape == (4,)
+
+
+def test_paper_preset_trains_one_rollout_with_the_papers_network(tmp_path):
+    """The paper's table: MLP (4096, 1024, 128) for actor and critic, n_steps 100, one env."""
+    cfg = config(tmp_path, preset="paper", steps=100, checkpoint_every=100, overrides={})
+    entry = train(cfg, base=BASE)
+    meta = json.loads((entry.path / "meta.json").read_text())
+    hp = meta["hyperparameters"]
+    assert (hp["n_steps"], hp["batch_size"], hp["n_envs"]) == (100, 100, 1)
+    assert hp["net_arch"] == [4096, 1024, 128] and meta["preset"] == "paper"
+    from stable_baselines3 import PPO
+
+    model = PPO.load(entry.path / "model.zip", device="cpu")
+    widths = [m.out_features for m in model.policy.mlp_extractor.policy_net if hasattr(m, "out_features")]
+    assert widths == [4096, 1024, 128]
