@@ -2,7 +2,10 @@
 
 ``recospec library ls [--library DIR]`` lists every trained entry (task, failure, variant,
 seed, learner, steps, evaluation) and unfinished runs; ``recospec library show TASK FAILURE
-VARIANT SEED`` prints an entry's ``meta.json``. Exit 0, 1 when the entry does not exist.
+VARIANT SEED`` prints an entry's ``meta.json``; ``recospec library curves --task T --out DIR``
+writes the training curves of a task's entries (success, Q-score gain, Q-score per rollout,
+averaged over seeds: CSV, Markdown of the last fifth, PNG; recospec/train/curves.py). Exit 0,
+1 when the entry (or any entry of the task) does not exist.
 """
 
 from __future__ import annotations
@@ -13,11 +16,16 @@ import sys
 
 
 def register(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("action", choices=["ls", "show"])
+    parser.add_argument("action", choices=["ls", "show", "curves"])
     parser.add_argument("key", nargs="*", metavar="TASK FAILURE VARIANT SEED",
                         help="for show: the entry's index")
     parser.add_argument("--library", default="library", metavar="DIR")
     parser.add_argument("--json", action="store_true", help="print JSON")
+    parser.add_argument("--task", help="for curves: the task whose entries to read")
+    parser.add_argument("--out", default=".", metavar="DIR", help="for curves: output folder")
+    parser.add_argument("--name", help="for curves: output file stem (default: TASK_curves)")
+    parser.add_argument("--bin", type=int, default=8192, metavar="STEPS",
+                        help="for curves: env steps per point (default 8192)")
 
 
 def run(args: argparse.Namespace) -> int:
@@ -27,6 +35,8 @@ def run(args: argparse.Namespace) -> int:
     library = PolicyLibrary(args.library)
     if args.action == "ls":
         return _ls(library, args.json)
+    if args.action == "curves":
+        return _curves(library, args)
     if len(args.key) != 4 or not args.key[3].lstrip("-").isdigit():
         print("recospec: error: expected show TASK FAILURE VARIANT SEED", file=sys.stderr)
         return 2
@@ -65,3 +75,39 @@ def _ls(library, as_json: bool) -> int:
     if not entries and not pending:
         console.print("no entries")
     return 0
+
+
+def _curves(library, args: argparse.Namespace) -> int:
+    from pathlib import Path
+
+    from recospec.errors import UsageError
+    from recospec.train import curves
+
+    if not args.task:
+        print("recospec: error: expected curves --task TASK", file=sys.stderr)
+        return 2
+    try:
+        points, missing = curves.collect(library, args.task, bin_steps=args.bin)
+    except UsageError as exc:
+        print(f"recospec: error: {exc}", file=sys.stderr)
+        return 1
+    for label in missing:
+        print(f"recospec: note: {label} has no training logs (trained with --no-tensorboard?)",
+              file=sys.stderr)
+    if not points:
+        print(f"recospec: error: expected training logs for task '{args.task}', found none",
+              file=sys.stderr)
+        return 1
+    out = Path(args.out)
+    stem = args.name or f"{args.task}_curves"
+    finals = curves.final_means(points)
+    curves.write_csv(points, out / f"{stem}.csv")
+    table = curves.markdown(finals)
+    (out / f"{stem}.md").write_text(
+        f"Training curves of {args.task}: mean ± sd across seeds over the last fifth of "
+        f"training (bins of {args.bin} env steps)\n\n" + table, encoding="utf-8")
+    curves.plot(points, out / f"{stem}.png", title=f"{args.task}: training episodes")
+    print(table, end="")
+    print(f"wrote {out / (stem + '.csv')}, {out / (stem + '.md')}, {out / (stem + '.png')}")
+    return 0
+

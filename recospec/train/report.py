@@ -148,9 +148,16 @@ def plot(summaries: Sequence[Summary], path: Path, title: str = "") -> None:
         ax.grid(axis="y", alpha=0.3)
     axes[0][0].set_ylabel("success rate / Q-score")
     axes[0][-1].legend(loc="upper right", fontsize=8, framealpha=0.8)
+    save_figure(fig, path, title, dpi=150)
+
+
+def save_figure(fig, path: Path, title: str = "", *, dpi: int = 150) -> None:
+    """Title, tight layout, write (creating the folder), and free the figure."""
+    import matplotlib.pyplot as plt
+
     if title:
         fig.suptitle(title, fontsize=9)
     fig.tight_layout()
     path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=150)
+    fig.savefig(path, dpi=dpi)
     plt.close(fig)
