@@ -54,12 +54,18 @@ def run(args: argparse.Namespace) -> int:
 
 
 def _run(args: argparse.Namespace) -> int:
+    from recospec.errors import UsageError
     from recospec.train import evaluation, report
     from recospec.train.library import PolicyLibrary
     from recospec.train.trainer import load_task_spec
 
     spec = load_task_spec(args.task, args.spec)
     decl = spec.tasks[args.task]
+    unknown = [f for f in args.failure if decl.failure(f) is None]
+    if unknown:
+        known = ", ".join(f.name for f in decl.failures)
+        raise UsageError(f"expected failures of task {args.task} ({known}), found "
+                         f"{', '.join(map(repr, unknown))}")
     threshold = args.threshold if args.threshold is not None else float(decl.min_confidence or 0.5)
     jobs = []
     for method in args.method:

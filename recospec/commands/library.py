@@ -55,7 +55,10 @@ def _ls(library, as_json: bool) -> int:
     pending = library.in_progress()
     if as_json:
         print(json.dumps({"entries": [e.meta for e in entries],
-                          "in_progress": [str(p) for p in pending]}, indent=2, sort_keys=True))
+                          "in_progress": [str(p) for p in pending],
+                          "unreadable": [{"path": str(p), "error": why}
+                                         for p, why in library.unreadable()]},
+                         indent=2, sort_keys=True))
         return 0
     from rich.console import Console
     from rich.table import Table
@@ -72,7 +75,10 @@ def _ls(library, as_json: bool) -> int:
     console.print(table)
     for p in pending:
         console.print(f"unfinished (resume with --resume): {p}")
-    if not entries and not pending:
+    broken = library.unreadable()
+    for _, why in broken:
+        console.print(f"unreadable: {why}", markup=False)
+    if not entries and not pending and not broken:
         console.print("no entries")
     return 0
 

@@ -109,6 +109,11 @@ def run(args: argparse.Namespace) -> int:
     except RecoError as exc:
         print(f"recospec: error: {exc}", file=sys.stderr)
         return 2
+    except KeyboardInterrupt:
+        every = args.checkpoint_every
+        print(f"recospec: interrupted; the same command with --resume continues each unfinished "
+              f"entry from its last checkpoint (one every {every} env steps)", file=sys.stderr)
+        return 130
     failed = [r for r in results if not r.ok]
     print(f"{len(results) - len(failed)} of {len(results)} entries trained")
     return 1 if failed else 0

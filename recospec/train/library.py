@@ -59,21 +59,45 @@ class PolicyLibrary:
     def path(self, key: EntryKey) -> Path:
         return self.root / key.relpath()
 
+    def make_folder(self, key: EntryKey) -> Path:
+        """The entry's folder, created; a library that is not a writable folder is our error."""
+        path = self.path(key)
+        try:
+            path.mkdir(parents=True, exist_ok=True)
+        except OSError as exc:
+            why = (exc.strerror or type(exc).__name__).lower()
+            raise LibraryError(f"expected a writable library folder at {self.root}, found "
+                               f"{why} ({exc.filename or path})") from None
+        return path
+
     def exists(self, key: EntryKey) -> bool:
         return (self.path(key) / META).is_file()
 
     def entries(self) -> Iterator[Entry]:
-        """Every complete entry, sorted by key."""
-        if not self.root.is_dir():
-            return
+        """Every complete, readable entry, sorted by key (:meth:`unreadable` lists the rest)."""
         found = []
-        for meta_path in self.root.glob(f"*/*/*/seed-*/{META}"):
+        for meta_path in self._metas():
             try:
                 found.append(self._read(meta_path.parent))
             except LibraryError:
                 continue
         yield from sorted(found, key=lambda e: (e.key.task, e.key.failure, e.key.variant,
                                                 e.key.seed))
+
+    def unreadable(self) -> list[tuple[Path, str]]:
+        """Entry folders whose ``meta.json`` cannot be read, with why: shown, never skipped silently."""
+        out = []
+        for meta_path in self._metas():
+            try:
+                self._read(meta_path.parent)
+            except LibraryError as exc:
+                out.append((meta_path.parent, str(exc)))
+        return out
+
+    def _metas(self) -> list[Path]:
+        if not self.root.is_dir():
+            return []
+        return sorted(self.root.glob(f"*/*/*/seed-*/{META}"))
 
     def in_progress(self) -> list[Path]:
         """Entry folders with checkpoints but no ``meta.json`` (running or interrupted)."""

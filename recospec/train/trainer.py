@@ -165,6 +165,7 @@ def train(config: TrainConfig, *, base: str = DEFAULT_BASE, env_fn: Callable | N
                          f"{ckpt_dir}: pass --resume to continue it, or remove the folder")
     spec = load_task_spec(config.task, config.specs)
     reward = compile_reward(spec, config.task, config.failure, config.variant)
+    library.make_folder(key)
     hp = config.hyperparameters()
     venv = DummyVecEnv([env_factory(config, spec, i, base, env_fn) for i in range(hp["n_envs"])])
     tb_dir = str(folder / "tb") if config.tensorboard else None

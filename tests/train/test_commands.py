@@ -71,3 +71,21 @@ def test_train_imports_nothing_heavy_at_cli_build():
             "if m in sys.modules])")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     assert out.stdout.strip() == "[]"
+
+
+def test_evaluate_names_unknown_failures_before_anything_runs(tmp_path, capsys):
+    code = main(["evaluate", "--task", "soda_can_disposal", "--failure", "nope", "--method", "M4",
+                 "--library", str(tmp_path), "--out", str(tmp_path)])
+    err = capsys.readouterr().err
+    assert code == 2 and "expected failures of task soda_can_disposal" in err and "'nope'" in err
+    assert not any(tmp_path.iterdir())
+
+
+def test_library_ls_shows_an_unreadable_entry(tmp_path, capsys):
+    folder = tmp_path / "soda_can_disposal" / "fallen_can_on_table" / "M4" / "seed-0"
+    folder.mkdir(parents=True)
+    (folder / "meta.json").write_text("{not json")
+    assert main(["library", "ls", "--library", str(tmp_path), "--json"]) == 0
+    listing = json.loads(capsys.readouterr().out)
+    assert listing["entries"] == [] and len(listing["unreadable"]) == 1
+    assert "expected a readable meta.json" in listing["unreadable"][0]["error"]

@@ -174,3 +174,39 @@ def test_paper_preset_trains_one_rollout_with_the_papers_network(tmp_path):
     model = PPO.load(entry.path / "model.zip", device="cpu")
     widths = [m.out_features for m in model.policy.mlp_extractor.policy_net if hasattr(m, "out_features")]
     assert widths == [4096, 1024, 128]
+
+
+def test_a_library_that_is_a_file_is_our_error(tmp_path):
+    not_a_folder = tmp_path / "library"
+    not_a_folder.write_text("not a folder")
+    with pytest.raises(RecoError, match="expected a writable library folder"):
+        train(config(not_a_folder), base=BASE)
+    assert not_a_folder.read_text() == "not a folder"
+
+
+def test_ctrl_c_in_the_cli_says_how_to_resume_and_resume_finishes(tmp_path):
+    lib = tmp_path / "lib"
+    cmd = [sys.executable, "-m", "recospec", "train", "--task", TASK, "--failure", FAILURE,
+           "--variant", "M4", "--seed", "2", "--steps", str(10**6), "--checkpoint-every", "32",
+           "--episode-steps", "20", "--library", str(lib), "--base", BASE, "--no-tensorboard",
+           *[x for kv in TINY_PPO.items() for x in ("--set", f"{kv[0]}={kv[1]}")]]
+    env = {**os.environ, "PYTHONPATH": os.pathsep.join([str(HERE), os.environ.get("PYTHONPATH", "")])}
+    proc = subprocess.Popen(cmd, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
+    folder = PolicyLibrary(lib).path(EntryKey(TASK, FAILURE, "M4", 2)) / "checkpoints"
+    deadline = time.monotonic() + 120
+    try:
+        while time.monotonic() < deadline and proc.poll() is None:
+            if checkpoint.all_checkpoints(folder):
+                break
+            time.sleep(0.2)
+    finally:
+        proc.send_signal(signal.SIGINT)
+        _, err = proc.communicate(timeout=60)
+    err = err.decode()
+    assert proc.returncode == 130, err[-2000:]
+    assert "--resume" in err and "Traceback" not in err
+    last = checkpoint.all_checkpoints(folder)[-1].steps
+    cmd[cmd.index("--steps") + 1] = str(last + 32)
+    done = subprocess.run([*cmd, "--resume"], env=env, check=False, capture_output=True, text=True)
+    assert done.returncode == 0, done.stderr[-2000:]
+    assert PolicyLibrary(lib).get(EntryKey(TASK, FAILURE, "M4", 2)).meta["resumed_from"] == last
