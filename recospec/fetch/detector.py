@@ -174,6 +174,18 @@ class SimStateDetector:
         self.gripper = next(n for n, e in self._info.items() if e.kind == "gripper")
         self.lid = next((n for n, e in self._info.items() if e.kind == "articulated"), None)
 
+    def reseed(self, seed: int) -> None:
+        """Restart every draw (labels, confidence, distractors, confusion) from ``seed``.
+
+        ``recospec evaluate`` reseeds per trial from the trial's scene seed, so each method's
+        k-th query in a scene meets the same detector noise whatever happened in earlier trials.
+        A confusion model passed in from outside keeps its own generator.
+        """
+        shared = self.confusion is not None and self.confusion.rng is self.rng
+        self.rng = np.random.default_rng(seed)
+        if shared:
+            self.confusion.rng = self.rng
+
     # ---- the Detector protocol ---------------------------------------------------------------
 
     def detect(self, observation: DetectorInput) -> dict[str, Any] | None:

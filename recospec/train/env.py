@@ -14,6 +14,7 @@ Observations are a ``Dict``: ``"latent"``, the base policy's h_t (all the actor 
 
 from __future__ import annotations
 
+import copy
 from collections.abc import Callable
 from typing import Any, ClassVar
 
@@ -60,13 +61,18 @@ class ResidualRecoveryEnv(gym.Env):
         adapter: reads states for the reward (default: the Fetch task env's adapter).
         scales: per-dimension residual scales (default :meth:`ResidualScales.for_space`).
         metrics: an optional ``TaskMetrics``; episode ends then report Q-score and success.
+        scene_check: a ``CompiledReward`` whose ``reset`` decides whether a drawn scene shows
+            the failure (its role filters), for a reward that does not check that itself: M2's
+            task-level terms bind no failure roles, so without it M2 would train on scenes that
+            M3 and M4 redraw. The trainer passes the failure's M3 reward for M2.
     """
 
     metadata: ClassVar[dict] = {"render_modes": []}
 
     def __init__(self, env: gym.Env, base: BasePolicy, reward: Any, *, failure: str | None,
                  adapter: Any = None, scales: ResidualScales | None = None,
-                 metrics: Any = None, state_fn: Callable[[Any], np.ndarray] = flat_state):
+                 metrics: Any = None, state_fn: Callable[[Any], np.ndarray] = flat_state,
+                 scene_check: Any = None):
         from ..gym.reward_wrapper import RecoRewardWrapper
 
         if not isinstance(base, BasePolicy):
@@ -85,9 +91,14 @@ class ResidualRecoveryEnv(gym.Env):
         self._low = env.action_space.low.astype(np.float64)
         self._high = env.action_space.high.astype(np.float64)
         self._a_r = np.zeros(dims)
-        self.inner = RecoRewardWrapper(env, reward, adapter or default_adapter(env),
-                                       trigger="reset", residual=self._residual)
+        adapter = adapter or default_adapter(env)
+        self._check_adapter = copy.deepcopy(adapter) if scene_check is not None else None
+        self.inner = RecoRewardWrapper(env, reward, adapter, trigger="reset",
+                                       residual=self._residual)
         self.reward = reward
+        self.scene_check = scene_check
+        if scene_check is not None:
+            self._check_adapter.bind(env, scene_check.requirements)
         probe = state_fn(env.observation_space.sample())
         self.observation_space = spaces.Dict({
             "latent": spaces.Box(-np.inf, np.inf, (int(base.latent_dim),), np.float32),
@@ -123,6 +134,8 @@ class ResidualRecoveryEnv(gym.Env):
             s = seed if attempt == 0 else int(self.np_random.integers(2**31 - 1))
             try:
                 raw, info = self.inner.reset(seed=s, options=opts or None)
+                if self.scene_check is not None:
+                    self.scene_check.reset(self._check_adapter.state(self.inner.env, raw))
             except (DescriptorError, RuntimeError) as exc:
                 # the drawn scene does not show the failure (the reward's role filters reject
                 # it), or the initializer found no settled state for this seed: draw another

@@ -1,7 +1,8 @@
 """``recospec evaluate``: M1-M4 trials with the detector and the dispatcher in the loop.
 
 A trial resets the task env into a failure state (trial ``i`` uses failure ``i mod F`` and env
-seed ``seed0 + i``, so every method sees the same scenes), lets the frozen base policy act, and
+seed ``seed0 + i``, so every method sees the same scenes; a detector with ``reseed`` is reseeded
+from the same number, so every method meets the same detector noise in them), lets the frozen base policy act, and
 every ``interval`` steps asks the detector what it sees. The dispatcher
 (:mod:`recospec.train.dispatcher`) switches on the library policy of the detected category
 (beta = 1) or leaves the base alone (beta = 0); M1 never has a residual. The trial ends when the
@@ -178,6 +179,9 @@ def run_job(job: EvalJob, *, env_fn: Callable | None = None) -> list[TrialResult
     results = []
     for i in range(job.trials):
         failure = job.failures[i % len(job.failures)]
+        if hasattr(detector, "reseed"):
+            # common random numbers: the same detector noise in scene i for every method/seed
+            detector.reseed(job.seed0 + i)
         ok, q, steps, active, seen, env_seed = run_trial(
             env, base, metrics, dispatcher, detector, decl, failure, job.seed0 + i, job.horizon,
             frames)

@@ -84,9 +84,13 @@ def env_factory(config: TrainConfig, spec, rank: int, base: str = DEFAULT_BASE,
         inner = env_fn() if env_fn is not None else make_task_env(config.task, config.episode_steps)
         policy = resolve(base)(inner.unwrapped)
         reward = compile_reward(spec, config.task, config.failure, config.variant)
+        # M2 binds no failure roles: the M3 reward decides which scenes show the failure, so
+        # every variant trains from the same start states
+        check = (compile_reward(spec, config.task, config.failure, "M3")
+                 if config.variant == "M2" else None)
         scales = ResidualScales.for_space(inner.action_space, config.xyz_scale, config.gripper_scale)
         env = ResidualRecoveryEnv(inner, policy, reward, failure=config.failure, scales=scales,
-                                  metrics=TaskMetrics(spec, config.task))
+                                  metrics=TaskMetrics(spec, config.task), scene_check=check)
         env.action_space.seed(config.seed + rank)
         return Monitor(env, info_keywords=("episode/qscore", "episode/success"))
 

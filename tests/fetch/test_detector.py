@@ -149,3 +149,17 @@ def test_the_detector_with_confusion_keeps_the_accuracy_and_its_descriptors_comp
     assert _within_binomial_error(hits, n, PAPER_ACCURACY[task])
     for d in said[:60]:  # wrong or right, a detector's descriptor passes the static check
         assert recospec.check(spec, d).accepted
+
+
+def test_reseed_restarts_every_draw_including_the_confusion_model(envs):
+    task = "soda_can_disposal"
+    env = envs[task]
+    env.reset(seed=0, options={"failure": "fallen_can_on_table"})
+    state = env.task_state()
+    detector = SimStateDetector(task, confusion=True, seed=11)
+    first = [detector.detect(_inp(task, state)) for _ in range(30)]
+    for _ in range(7):  # another method made other queries meanwhile
+        detector.detect(_inp(task, state))
+    detector.reseed(11)
+    assert [detector.detect(_inp(task, state)) for _ in range(30)] == first
+    assert detector.confusion.rng is detector.rng

@@ -95,3 +95,43 @@ def test_non_policy_base_is_refused():
     reward = compile_reward(SPEC, TASK, "fallen_can_on_table")
     with pytest.raises(UsageError, match="BasePolicy"):
         ResidualRecoveryEnv(make_task_env(TASK, 5), object(), reward, failure="fallen_can_on_table")
+
+
+class RejectFirst:
+    """A scene check that rejects the first scene it sees, as a role filter would."""
+
+    def __init__(self, reward):
+        self.reward, self.requirements, self.seen = reward, reward.requirements, []
+
+    def reset(self, state):
+        from recospec.errors import DescriptorError
+
+        self.seen.append(state)
+        if len(self.seen) == 1:
+            raise DescriptorError("the scene does not show the failure")
+        self.reward.reset(state)
+
+
+def test_m2_redraws_the_scenes_the_failure_check_rejects():
+    failure = "fallen_can_on_table"
+    check = RejectFirst(compile_reward(SPEC, TASK, failure, "M3"))
+    env = ResidualRecoveryEnv(make_task_env(TASK, 20), HoverPolicy(),
+                              compile_reward(SPEC, TASK, failure, "M2"), failure=failure,
+                              scene_check=check)
+    _, info = env.reset(seed=5)
+    assert len(check.seen) == 2 and info["residual/reset_seed"] != 5
+    assert "can_1" in check.seen[1]["pos"]  # the check reads its own adapter's state
+
+
+def test_the_trainer_gives_m2_the_failure_check_and_the_others_none():
+    from recospec.train.config import TrainConfig
+    from recospec.train.trainer import env_factory
+
+    def built(variant):
+        cfg = TrainConfig(task=TASK, failure="fallen_can_on_table", variant=variant, steps=8,
+                          progress=False)
+        return env_factory(cfg, SPEC, 0, "train_helpers:make_hover")().env
+
+    m2, m4 = built("M2"), built("M4")
+    assert m2.scene_check is not None and m2.scene_check.variant == "M3"
+    assert m4.scene_check is None
