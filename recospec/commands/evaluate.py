@@ -43,8 +43,17 @@ def register(parser: argparse.ArgumentParser) -> None:
 def run(args: argparse.Namespace) -> int:
     from recospec.errors import RecoError
 
-    if args.trials < 1:
-        print("recospec: error: expected --trials >= 1", file=sys.stderr)
+    problems = [why for bad, why in (
+        (args.trials < 1, f"expected --trials >= 1, found {args.trials}"),
+        (args.horizon < 1, f"expected --horizon >= 1, found {args.horizon}"),
+        (args.interval < 1, f"expected --interval >= 1, found {args.interval}"),
+        (args.seed0 < 0, f"expected --seed0 >= 0, found {args.seed0}"),
+        (any(s < 0 for s in args.seed), f"expected --seed values >= 0, found {args.seed}"),
+        (Path(args.out).exists() and not Path(args.out).is_dir(),
+         f"expected --out to be a folder, found the file {args.out}"),
+    ) if bad]
+    if problems:
+        print(f"recospec: error: {'; '.join(problems)}", file=sys.stderr)
         return 2
     try:
         return _run(args)
@@ -54,18 +63,13 @@ def run(args: argparse.Namespace) -> int:
 
 
 def _run(args: argparse.Namespace) -> int:
-    from recospec.errors import UsageError
     from recospec.train import evaluation, report
     from recospec.train.library import PolicyLibrary
-    from recospec.train.trainer import load_task_spec
+    from recospec.train.trainer import DEFAULT_BASE, check_failures, load_task_spec
 
     spec = load_task_spec(args.task, args.spec)
     decl = spec.tasks[args.task]
-    unknown = [f for f in args.failure if decl.failure(f) is None]
-    if unknown:
-        known = ", ".join(f.name for f in decl.failures)
-        raise UsageError(f"expected failures of task {args.task} ({known}), found "
-                         f"{', '.join(map(repr, unknown))}")
+    check_failures(spec, args.task, args.failure)
     threshold = args.threshold if args.threshold is not None else float(decl.min_confidence or 0.5)
     jobs = []
     for method in args.method:
@@ -80,7 +84,8 @@ def _run(args: argparse.Namespace) -> int:
     library = PolicyLibrary(args.library)
     for job in jobs:  # fail before any trial runs when an entry is missing or stale
         if job.method != "M1":
-            evaluation.load_policies(library, spec, job.task, job.method, job.seed, job.failures)
+            evaluation.load_policies(library, spec, job.task, job.method, job.seed, job.failures,
+                                     job.base or DEFAULT_BASE)
     results = evaluation.run_jobs(jobs, workers=args.workers)
     summaries = report.summarize(results)
     out, name = Path(args.out), args.name or args.task

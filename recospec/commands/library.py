@@ -56,6 +56,7 @@ def _ls(library, as_json: bool) -> int:
     if as_json:
         print(json.dumps({"entries": [e.meta for e in entries],
                           "in_progress": [str(p) for p in pending],
+                          "running": [str(p) for p in library.running()],
                           "unreadable": [{"path": str(p), "error": why}
                                          for p, why in library.unreadable()]},
                          indent=2, sort_keys=True))
@@ -73,8 +74,12 @@ def _ls(library, as_json: bool) -> int:
                       str(e.steps), evals or "-")
     console = Console()
     console.print(table)
+    running = set(library.running())
     for p in pending:
-        console.print(f"unfinished (resume with --resume): {p}")
+        if p in running:
+            console.print(f"training now: {p}")
+        else:
+            console.print(f"unfinished (resume with --resume): {p}")
     broken = library.unreadable()
     for _, why in broken:
         console.print(f"unreadable: {why}", markup=False)
@@ -105,6 +110,9 @@ def _curves(library, args: argparse.Namespace) -> int:
               file=sys.stderr)
         return 1
     out = Path(args.out)
+    if out.exists() and not out.is_dir():
+        print(f"recospec: error: expected --out to be a folder, found the file {out}", file=sys.stderr)
+        return 2
     stem = args.name or f"{args.task}_curves"
     finals = curves.final_means(points)
     curves.write_csv(points, out / f"{stem}.csv")

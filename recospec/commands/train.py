@@ -89,6 +89,9 @@ def run(args: argparse.Namespace) -> int:
 
         base = args.base or DEFAULT_BASE
         configs = configs_from_args(args)
+        from recospec.train.trainer import check_failures, load_task_spec
+
+        check_failures(load_task_spec(args.task, args.spec), args.task, args.failure)
         if len(configs) == 1 and args.backend == "process":
             from recospec.train.trainer import train
 
@@ -105,7 +108,7 @@ def run(args: argparse.Namespace) -> int:
                 print(f"failed {label}: {result.error}", file=sys.stderr, flush=True)
 
         results = train_many(configs, backend=args.backend, workers=args.workers, base=base,
-                             on_done=report)
+                             on_done=report, device=args.device)
     except RecoError as exc:
         print(f"recospec: error: {exc}", file=sys.stderr)
         return 2

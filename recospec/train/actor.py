@@ -9,6 +9,7 @@ Observations are normalized with the training run's frozen VecNormalize statisti
 from __future__ import annotations
 
 import pickle
+import zipfile
 from pathlib import Path
 
 import numpy as np
@@ -38,6 +39,7 @@ class ResidualActor:
         self.scales = scales or ResidualScales.for_space(model.action_space)
         space = model.observation_space
         self._state_zeros = np.zeros(space["state"].shape, dtype=np.float32)
+        self._latent_shape = tuple(space["latent"].shape)
 
     @classmethod
     def from_entry(cls, entry: Entry, *, device: str = "cpu") -> ResidualActor:
@@ -48,16 +50,27 @@ class ResidualActor:
                                f"{entry.path}, found {learner!r}")
         from .residual import DEFAULT_SCALE, ResidualScales
 
-        model = learner_class(learner).load(model_path, device=device)
+        try:
+            model = learner_class(learner).load(model_path, device=device)
+            normalizer = load_normalizer(entry.path / "vecnormalize.pkl")
+        except (OSError, EOFError, ValueError, KeyError, AttributeError, zipfile.BadZipFile,
+                pickle.UnpicklingError) as exc:
+            raise LibraryError(f"expected a readable model.zip and vecnormalize.pkl in "
+                               f"{entry.path}, found {type(exc).__name__}: {exc}; retrain the "
+                               "entry") from None
         sc = entry.meta.get("residual_scales") or {}
         # every entry records its scales; 2.0 was the gripper default before 0.5
         scales = ResidualScales.for_space(model.action_space, float(sc.get("xyz", DEFAULT_SCALE)),
                                           float(sc.get("gripper", 2.0)))
-        return cls(model, load_normalizer(entry.path / "vecnormalize.pkl"), entry.key.label(),
-                   scales, learner)
+        return cls(model, normalizer, entry.key.label(), scales, learner)
 
     def act(self, latent: np.ndarray) -> np.ndarray:
-        obs = {"latent": np.asarray(latent, dtype=np.float32).ravel(), "state": self._state_zeros}
+        latent = np.asarray(latent, dtype=np.float32).ravel()
+        if latent.shape != self._latent_shape:
+            raise LibraryError(f"expected a base latent of shape {self._latent_shape} for policy "
+                               f"{self.label}, found {latent.shape}: it was trained behind "
+                               "another base policy")
+        obs = {"latent": latent, "state": self._state_zeros}
         if self.normalizer is not None:
             obs = self.normalizer.normalize_obs(obs)
         action, _ = self.model.predict(obs, deterministic=True)

@@ -70,7 +70,7 @@ def save(folder: Path, model, venv, steps: int, meta: dict[str, Any]) -> Checkpo
     """Save a complete checkpoint under ``folder`` and prune all but the newest ``KEEP``."""
     folder.mkdir(parents=True, exist_ok=True)
     name = f"ckpt-{steps:010d}"
-    tmp = folder / f".tmp-{name}"
+    tmp = folder / f".tmp-{name}-{os.getpid()}"
     if tmp.exists():
         shutil.rmtree(tmp)
     tmp.mkdir()

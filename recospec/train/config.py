@@ -10,6 +10,7 @@ not dominated by Python overhead). ``--algo sac`` uses SB3's SAC beside PPO for 
 
 from __future__ import annotations
 
+import math
 from dataclasses import asdict, dataclass, field
 from typing import Any
 
@@ -90,8 +91,14 @@ class TrainConfig:
             problems.append(f"expected --episode-steps > 0, found {self.episode_steps}")
         if self.checkpoint_every <= 0:
             problems.append(f"expected --checkpoint-every > 0, found {self.checkpoint_every}")
+        if self.seed < 0:
+            problems.append(f"expected --seed >= 0, found {self.seed}")
+        for name, v in (("--xyz-scale", self.xyz_scale), ("--gripper-scale", self.gripper_scale)):
+            if not (isinstance(v, (int, float)) and math.isfinite(v) and v >= 0):
+                problems.append(f"expected a finite {name} >= 0, found {v!r}")
         if problems:
             raise UsageError("; ".join(problems))
+        self.hyperparameters()  # bad --set values fail here, before any folder is made
 
     @property
     def key(self) -> EntryKey:
@@ -104,9 +111,40 @@ class TrainConfig:
         if unknown:
             raise UsageError(f"expected overrides among {sorted(hp)}, found {unknown}")
         hp.update(self.overrides)
-        return hp
+        problems = [why for name, value in sorted(hp.items())
+                    if (why := _bad_hyperparameter(name, value)) is not None]
+        if problems:
+            raise UsageError("; ".join(problems))
+        return {k: int(v) if _LIMITS.get(k, (None,))[0] is int else v for k, v in hp.items()}
 
     def to_json(self) -> dict[str, Any]:
         out = asdict(self)
         out["specs"] = list(self.specs)
         return out
+
+
+# (kind, lowest allowed, highest allowed); SB3 itself asserts n_steps * n_envs > 1, batch > 1
+_LIMITS: dict[str, tuple[type, float, float]] = {
+    "n_envs": (int, 1, 256), "n_steps": (int, 2, 10**7), "batch_size": (int, 2, 10**7),
+    "n_epochs": (int, 1, 10**4), "buffer_size": (int, 1, 10**9), "learning_starts": (int, 0, 10**9),
+    "gamma": (float, 0.0, 1.0), "gae_lambda": (float, 0.0, 1.0), "clip_range": (float, 1e-9, 10.0),
+    "learning_rate": (float, 1e-12, 10.0),
+}
+
+
+def _bad_hyperparameter(name: str, value: Any) -> str | None:
+    """Why ``value`` cannot be the hyperparameter ``name`` (None when it can)."""
+    if name == "net_arch":
+        ok = (isinstance(value, list) and value
+              and all(isinstance(w, int) and not isinstance(w, bool) and 1 <= w <= 65536 for w in value))
+        return None if ok else f"expected net_arch as a list of layer widths (1-65536), found {value!r}"
+    if name not in _LIMITS:
+        return None
+    kind, low, high = _LIMITS[name]
+    number = isinstance(value, (int, float)) and not isinstance(value, bool)
+    if kind is int and not (number and float(value).is_integer()):
+        return f"expected an integer {name}, found {value!r}"
+    if not number or not math.isfinite(value) or not low <= value <= high:
+        return f"expected {name} in [{low:g}, {high:g}], found {value!r}"
+    return None
+

@@ -64,13 +64,23 @@ class EvalJob:
 
 
 def load_policies(library: PolicyLibrary, spec, task: str, method: str, seed: int,
-                  failures: Sequence[str]) -> dict[str, Any]:
-    """The trained set C_train of one method and seed: every failure with an entry."""
+                  failures: Sequence[str], base: str = "") -> dict[str, Any]:
+    """The trained set C_train of one method and seed: every failure with an entry.
+
+    ``base`` (the evaluated base policy's factory) must be the one each entry was trained
+    behind: a residual learned on one base's latent and actions means nothing behind another.
+    """
     decl = spec.tasks[task]
     policies = {}
     for f in decl.failures:
         key = EntryKey(task, f.name, method, seed)
         if library.exists(key):
+            entry = library.get(key)
+            trained_behind = entry.meta.get("base_policy")
+            if base and trained_behind and trained_behind != base:
+                raise LibraryError(f"expected library entry {key.label()} to have been trained "
+                                   f"behind the base policy evaluated ({base}), found "
+                                   f"{trained_behind}")
             policies[f.name] = library.load(key, spec)
     missing = [f for f in failures if f not in policies]
     if missing:
@@ -167,7 +177,8 @@ def run_job(job: EvalJob, *, env_fn: Callable | None = None) -> list[TrialResult
     dispatcher, learner = None, "none"
     if job.method != "M1":
         library = PolicyLibrary(job.library)
-        policies = load_policies(library, spec, job.task, job.method, job.seed, job.failures)
+        policies = load_policies(library, spec, job.task, job.method, job.seed, job.failures,
+                                 job.base or DEFAULT_BASE)
         learner = "+".join(sorted({p.learner for p in policies.values()}))
         dispatcher = Dispatcher(decl, policies, job.threshold, job.interval)
     frames = None

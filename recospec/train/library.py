@@ -99,6 +99,15 @@ class PolicyLibrary:
             return []
         return sorted(self.root.glob(f"*/*/*/seed-*/{META}"))
 
+    def running(self) -> list[Path]:
+        """Entry folders a live process is training now (it holds their lock)."""
+        from . import lock
+
+        if not self.root.is_dir():
+            return []
+        return sorted(p.parent for p in self.root.glob(f"*/*/*/seed-*/{lock.LOCK}")
+                      if lock.busy(p.parent))
+
     def in_progress(self) -> list[Path]:
         """Entry folders with checkpoints but no ``meta.json`` (running or interrupted)."""
         if not self.root.is_dir():
@@ -132,11 +141,15 @@ class PolicyLibrary:
         return Entry(key, path, full)
 
     def record_evaluation(self, key: EntryKey, name: str, results: dict[str, Any]) -> Entry:
-        """Add evaluation results under ``meta["evaluation"][name]``."""
-        entry = self.get(key)
-        meta = dict(entry.meta)
-        meta.setdefault("evaluation", {})[name] = results
-        return self.write(key, meta)
+        """Add evaluation results under ``meta["evaluation"][name]`` (under the entry's lock, so
+        two evaluations recording at once both keep their results)."""
+        from . import lock
+
+        with lock.hold(self.path(key), f"library entry {key.label()}", wait=True):
+            entry = self.get(key)
+            meta = dict(entry.meta)
+            meta.setdefault("evaluation", {})[name] = results
+            return self.write(key, meta)
 
     def verify(self, entry: Entry, spec) -> None:
         """Raise :class:`FingerprintMismatch` unless ``entry`` was trained on ``spec``'s reward."""

@@ -43,11 +43,14 @@ class JobResult:
         return self.error is None
 
 
-def _run_job(config: TrainConfig, base: str) -> JobResult:
+def _run_job(config: TrainConfig, base: str, device: str = "cpu") -> JobResult:
+    from ..errors import RecoError
     from .trainer import train
 
     try:
-        entry = train(config, base=base)
+        entry = train(config, base=base, device=device)
+    except RecoError as exc:  # ours: the message says what and how to fix it
+        return JobResult(config, error=str(exc))
     except Exception as exc:  # noqa: BLE001 - reported per job; the other jobs go on
         detail = traceback.format_exc(limit=6)
         return JobResult(config, error=f"{type(exc).__name__}: {exc}\n{detail}")
@@ -61,24 +64,33 @@ def default_workers() -> int:
 def train_many(configs: Sequence[TrainConfig], *, backend: str = "process",
                workers: int | None = None, base: str = DEFAULT_BASE,
                on_done: Callable[[JobResult], None] | None = None,
-               ray_address: str | None = None, ray_local: bool = False) -> list[JobResult]:
-    """Train every config; results in the order of ``configs``."""
+               ray_address: str | None = None, ray_local: bool = False,
+               device: str = "cpu") -> list[JobResult]:
+    """Train every config; results in the order of ``configs``.
+
+    Two configs for one entry would train it twice at once: refused before anything starts.
+    """
     if backend not in BACKENDS:
         raise UsageError(f"expected --backend in {', '.join(BACKENDS)}, found {backend!r}")
     if not configs:
         return []
+    seen: set = set()
+    repeated = sorted({c.key.label() for c in configs if c.key in seen or seen.add(c.key)})
+    if repeated:
+        raise UsageError(f"expected each library entry once, found {', '.join(repeated)} "
+                         "more than once (repeated --failure, --variant or --seed values)")
     if backend == "ray":
-        return _with_ray(configs, base, on_done, ray_address, ray_local, workers)
+        return _with_ray(configs, base, on_done, ray_address, ray_local, workers, device)
     workers = workers or default_workers()
     results: dict[int, JobResult] = {}
     if workers == 1:
         for i, c in enumerate(configs):
-            results[i] = _run_job(c, base)
+            results[i] = _run_job(c, base, device)
             if on_done:
                 on_done(results[i])
         return [results[i] for i in range(len(configs))]
     with ProcessPoolExecutor(max_workers=workers, mp_context=get_context("spawn")) as pool:
-        futures = {pool.submit(_run_job, c, base): i for i, c in enumerate(configs)}
+        futures = {pool.submit(_run_job, c, base, device): i for i, c in enumerate(configs)}
         for future in as_completed(futures):
             i = futures[future]
             try:
@@ -90,7 +102,7 @@ def train_many(configs: Sequence[TrainConfig], *, backend: str = "process",
     return [results[i] for i in range(len(configs))]
 
 
-def _with_ray(configs, base, on_done, address, local, workers) -> list[JobResult]:
+def _with_ray(configs, base, on_done, address, local, workers, device) -> list[JobResult]:
     try:
         import ray
     except ModuleNotFoundError:
@@ -107,7 +119,7 @@ def _with_ray(configs, base, on_done, address, local, workers) -> list[JobResult
         started = True
     try:
         remote = ray.remote(num_cpus=1)(_run_job)
-        refs = [remote.remote(c, base) for c in configs]
+        refs = [remote.remote(c, base, device) for c in configs]
         index = {ref: i for i, ref in enumerate(refs)}
         results: dict[int, JobResult] = {}
         pending = list(refs)

@@ -10,14 +10,17 @@ finished actor and ``meta.json`` go into the policy library (recospec/train/libr
 from __future__ import annotations
 
 import importlib
+import json
 import os
 import platform
 import shutil
 import time
 from collections.abc import Callable
+from pathlib import Path
 from typing import Any
 
 from ..errors import SpecError, UsageError
+from . import lock
 from .config import TrainConfig
 from .library import Entry, PolicyLibrary
 
@@ -45,6 +48,16 @@ def load_task_spec(task: str, specs=()):
     if not result.ok:
         raise SpecError(result.diagnostics, result.sources)
     return result.spec
+
+
+def check_failures(spec, task: str, failures) -> None:
+    """Every name in ``failures`` is a failure of ``task``, or one error naming all that are not."""
+    decl = spec.tasks[task]
+    unknown = [f for f in failures if decl.failure(f) is None]
+    if unknown:
+        known = ", ".join(f.name for f in decl.failures)
+        raise UsageError(f"expected failures of task {task} ({known}), found "
+                         f"{', '.join(map(repr, unknown))}")
 
 
 def resolve(target: str) -> Callable:
@@ -83,7 +96,8 @@ def env_factory(config: TrainConfig, spec, rank: int, base: str = DEFAULT_BASE,
 
         inner = env_fn() if env_fn is not None else make_task_env(config.task, config.episode_steps)
         policy = resolve(base)(inner.unwrapped)
-        reward = compile_reward(spec, config.task, config.failure, config.variant)
+        reward = compile_reward(spec, config.task, config.failure, config.variant,
+                                gamma=float(config.hyperparameters()["gamma"]))
         # M2 binds no failure roles: the M3 reward decides which scenes show the failure, so
         # every variant trains from the same start states
         check = (compile_reward(spec, config.task, config.failure, "M3")
@@ -143,6 +157,53 @@ def train(config: TrainConfig, *, base: str = DEFAULT_BASE, env_fn: Callable | N
     parallel runs from fighting over the two cores.
     """
     import torch
+
+    from .descriptors import compile_reward
+
+    if torch_threads:
+        torch.set_num_threads(torch_threads)
+    library = PolicyLibrary(config.library)
+    key = config.key
+    if library.exists(key) and config.resume:
+        return library.get(key)
+    spec = load_task_spec(config.task, config.specs)
+    reward = compile_reward(spec, config.task, config.failure, config.variant,
+                            gamma=float(config.hyperparameters()["gamma"]))
+    folder = library.make_folder(key)
+    with lock.hold(folder, f"library entry {key.label()}"):
+        return _train_locked(config, library, spec, reward, base=base, env_fn=env_fn,
+                             device=device, stream=stream)
+
+
+def run_record(config: TrainConfig, spec, reward, base: str) -> dict[str, Any]:
+    """What a checkpoint must match to be resumed: the reward, the learner, its settings."""
+    from ..compiler import spec_fingerprint
+
+    return {"spec_fingerprint": spec_fingerprint(spec), "reward_fingerprint": reward.fingerprint,
+            "algo": config.algo, "preset": config.preset,
+            "hyperparameters": config.hyperparameters(),
+            "residual_scales": {"xyz": config.xyz_scale, "gripper": config.gripper_scale},
+            "episode_steps": config.episode_steps, "base_policy": base}
+
+
+def check_resumable(recorded: dict[str, Any] | None, current: dict[str, Any], where: Path) -> None:
+    """Refuse to resume a checkpoint made for another reward, learner or setting.
+
+    Checkpoints written before this record existed carry none and are resumed as they are.
+    """
+    if not recorded:
+        return
+    changed = [f"{k}: checkpoint {json.dumps(recorded.get(k), sort_keys=True)}, now "
+               f"{json.dumps(v, sort_keys=True)}"
+               for k, v in current.items() if k in recorded and recorded[k] != v]
+    if changed:
+        raise UsageError(f"expected to resume the run the checkpoints in {where} were made by, "
+                         f"found it changed ({'; '.join(changed)}): rerun with the settings it "
+                         "was started with, or remove the folder to start over")
+
+
+def _train_locked(config: TrainConfig, library: PolicyLibrary, spec, reward, *, base: str,
+                  env_fn: Callable | None, device: str, stream) -> Entry:
     from stable_baselines3.common.callbacks import CallbackList
     from stable_baselines3.common.vec_env import DummyVecEnv, VecNormalize
 
@@ -150,11 +211,8 @@ def train(config: TrainConfig, *, base: str = DEFAULT_BASE, env_fn: Callable | N
     from . import checkpoint
     from .actor import learner_class
     from .callbacks import CheckpointCallback, ProgressCallback, RewardTermsCallback
-    from .descriptors import canonical_descriptor, compile_reward
+    from .descriptors import canonical_descriptor
 
-    if torch_threads:
-        torch.set_num_threads(torch_threads)
-    library = PolicyLibrary(config.library)
     key = config.key
     folder = library.path(key)
     ckpt_dir = folder / "checkpoints"
@@ -167,9 +225,9 @@ def train(config: TrainConfig, *, base: str = DEFAULT_BASE, env_fn: Callable | N
     if last is not None and not config.resume:
         raise UsageError(f"expected a fresh run, found checkpoints of an unfinished run in "
                          f"{ckpt_dir}: pass --resume to continue it, or remove the folder")
-    spec = load_task_spec(config.task, config.specs)
-    reward = compile_reward(spec, config.task, config.failure, config.variant)
-    library.make_folder(key)
+    record = run_record(config, spec, reward, base)
+    if last is not None:
+        check_resumable(last.meta.get("run"), record, ckpt_dir)
     hp = config.hyperparameters()
     venv = DummyVecEnv([env_factory(config, spec, i, base, env_fn) for i in range(hp["n_envs"])])
     tb_dir = str(folder / "tb") if config.tensorboard else None
@@ -197,7 +255,7 @@ def train(config: TrainConfig, *, base: str = DEFAULT_BASE, env_fn: Callable | N
     resumed_from = last.steps if last is not None else None
 
     def meta() -> dict[str, Any]:
-        return {"config": config.to_json(), "seed": config.seed,
+        return {"config": config.to_json(), "seed": config.seed, "run": record,
                 "wall_s": wall_before + time.time() - started, "resumed_from": resumed_from}
 
     ckpt = CheckpointCallback(ckpt_dir, config.checkpoint_every, meta, venv)
@@ -216,7 +274,7 @@ def train(config: TrainConfig, *, base: str = DEFAULT_BASE, env_fn: Callable | N
     entry = library.write(key, {
         "spec_fingerprint": spec_fingerprint(spec),
         "reward_fingerprint": reward.fingerprint,
-        "reward_gamma": 0.99,
+        "reward_gamma": float(hp["gamma"]),
         "descriptor": canonical_descriptor(spec, config.task, config.failure),
         "learner": config.algo,
         "preset": config.preset,

@@ -117,19 +117,24 @@ train(TrainConfig(task={task!r}, failure={failure!r}, variant="M3", steps=10**6,
 """
 
 
+def wait_for_checkpoint(proc, folder, steps: int = 1, timeout: float = 120) -> None:
+    """Until the training subprocess ``proc`` has a checkpoint of >= ``steps`` (or has ended)."""
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline and proc.poll() is None:
+        found = checkpoint.all_checkpoints(folder)
+        if found and found[-1].steps >= steps:
+            return
+        time.sleep(0.2)
+
+
 def test_resume_after_sigkill_continues_from_the_last_checkpoint(tmp_path):
     lib = tmp_path / "lib"
     code = KILLED_RUN.format(here=str(HERE), task=TASK, failure=FAILURE, lib=str(lib), base=BASE)
     proc = subprocess.Popen([sys.executable, "-c", code], cwd=os.getcwd(),
                             stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
     folder = PolicyLibrary(lib).path(EntryKey(TASK, FAILURE, "M3", 1)) / "checkpoints"
-    deadline = time.monotonic() + 120
     try:
-        while time.monotonic() < deadline and proc.poll() is None:
-            found = checkpoint.all_checkpoints(folder)
-            if found and found[-1].steps >= 64:
-                break
-            time.sleep(0.2)
+        wait_for_checkpoint(proc, folder, steps=64)
     finally:
         proc.send_signal(signal.SIGKILL)
         proc.wait()
@@ -193,12 +198,8 @@ def test_ctrl_c_in_the_cli_says_how_to_resume_and_resume_finishes(tmp_path):
     env = {**os.environ, "PYTHONPATH": os.pathsep.join([str(HERE), os.environ.get("PYTHONPATH", "")])}
     proc = subprocess.Popen(cmd, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
     folder = PolicyLibrary(lib).path(EntryKey(TASK, FAILURE, "M4", 2)) / "checkpoints"
-    deadline = time.monotonic() + 120
     try:
-        while time.monotonic() < deadline and proc.poll() is None:
-            if checkpoint.all_checkpoints(folder):
-                break
-            time.sleep(0.2)
+        wait_for_checkpoint(proc, folder)
     finally:
         proc.send_signal(signal.SIGINT)
         _, err = proc.communicate(timeout=60)
@@ -210,3 +211,59 @@ def test_ctrl_c_in_the_cli_says_how_to_resume_and_resume_finishes(tmp_path):
     done = subprocess.run([*cmd, "--resume"], env=env, check=False, capture_output=True, text=True)
     assert done.returncode == 0, done.stderr[-2000:]
     assert PolicyLibrary(lib).get(EntryKey(TASK, FAILURE, "M4", 2)).meta["resumed_from"] == last
+
+
+def test_resume_refuses_a_checkpoint_made_for_another_run(tmp_path):
+    from recospec.train.trainer import check_resumable
+
+    recorded = {"reward_fingerprint": "aaa", "algo": "ppo", "residual_scales": {"gripper": 2.0}}
+    now = {"reward_fingerprint": "bbb", "algo": "ppo", "residual_scales": {"gripper": 0.5}}
+    with pytest.raises(UsageError, match="reward_fingerprint: checkpoint \"aaa\", now \"bbb\"") as info:
+        check_resumable(recorded, now, tmp_path)
+    assert "residual_scales" in str(info.value) and "algo" not in str(info.value)
+    check_resumable(None, now, tmp_path)  # checkpoints older than the record resume as before
+    check_resumable(dict(now), now, tmp_path)
+
+
+def test_resume_with_another_learner_is_refused_before_training(tmp_path):
+    lib = tmp_path / "lib"
+    folder = PolicyLibrary(lib).path(EntryKey(TASK, FAILURE, "M4", 0)) / "checkpoints"
+    code = KILLED_RUN.format(here=str(HERE), task=TASK, failure=FAILURE, lib=str(lib), base=BASE)
+    code = code.replace('variant="M3", steps=10**6, seed=1', 'variant="M4", steps=10**6, seed=0')
+    proc = subprocess.Popen([sys.executable, "-c", code], stdout=subprocess.DEVNULL,
+                            stderr=subprocess.PIPE)
+    try:
+        wait_for_checkpoint(proc, folder)
+    finally:
+        proc.send_signal(signal.SIGKILL)
+        proc.wait()
+    assert checkpoint.all_checkpoints(folder)
+    with pytest.raises(UsageError, match="algo: checkpoint \"ppo\", now \"sac\""):
+        train(config(lib, algo="sac", steps=10**6, resume=True, tensorboard=False,
+                     overrides={"learning_starts": 20}), base=BASE)
+
+
+def test_bad_hyperparameter_values_are_usage_errors_before_any_folder(tmp_path):
+    for bad in ({"n_envs": 0}, {"net_arch": 5}, {"n_steps": 1}, {"gamma": float("nan")},
+                {"batch_size": "x"}):
+        with pytest.raises(UsageError, match="expected"):
+            config(tmp_path / "lib", overrides=bad)
+    assert not (tmp_path / "lib").exists()
+
+
+def test_the_same_entry_twice_in_one_call_is_refused():
+    from recospec.train.parallel import train_many
+
+    with pytest.raises(UsageError, match="expected each library entry once"):
+        train_many([config("lib"), config("lib")])
+
+
+def test_a_corrupt_model_is_a_library_error(trained, tmp_path):
+    import shutil
+
+    lib, entry = trained
+    copy = tmp_path / "lib"
+    shutil.copytree(lib, copy)
+    (PolicyLibrary(copy).path(entry.key) / "model.zip").write_bytes(b"not a zip")
+    with pytest.raises(RecoError, match="expected a readable model.zip"):
+        PolicyLibrary(copy).load(entry.key, SPEC)
