@@ -551,12 +551,7 @@ def task_level_terms(task: ir.TaskDecl, comp: str, index: int) -> list[TermPlan]
     """
     tuples: list[tuple[str, ...]] = []
     for bind in task.binds_for(comp):
-        expanded: list[tuple[str, ...]] = [()]
-        for arg in bind.args:
-            klass = task.klass(arg.name)
-            names = klass.instances if klass is not None else (arg.name,)
-            expanded = [t + (n,) for t in expanded for n in names]
-        tuples += [t for t in expanded if t not in tuples]
+        tuples += [t for t in task.bind_entities(bind) if t not in tuples]
     several = len(tuples) > 1
     return [
         TermPlan(comp, index, t, False, key=f"{comp}[{','.join(t)}]" if several else None)

@@ -284,6 +284,15 @@ class TaskDecl(Node):
         """The task-level binds of a component: several may sum, one term per instance each."""
         return tuple(b for b in self.binds if b.component.name == component)
 
+    def bind_entities(self, bind: BindDecl) -> list[tuple[str, ...]]:
+        """The entity tuples a task-level bind stands for: a class argument, each instance."""
+        expanded: list[tuple[str, ...]] = [()]
+        for arg in bind.args:
+            klass = self.klass(arg.name)
+            names = klass.instances if klass is not None else (arg.name,)
+            expanded = [t + (n,) for t in expanded for n in names]
+        return expanded
+
 
 class Module(Node):
     """One parsed `.reco` file."""

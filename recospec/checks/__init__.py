@@ -24,6 +24,7 @@ from . import (
     recursion,
     reserved,
     stages,
+    task_binds,
     tasks,
     types,
     unused,
@@ -44,6 +45,7 @@ RULES = (
     quantifiers,
     recursion,
     masks,
+    task_binds,
     tasks,
     entities,
     unused,
@@ -60,7 +62,10 @@ _ERRORS = (
     "misplaced-at-trigger quantifier-outside-task recursive-call mask-mismatch mask-not-binary "
     "mask-without-bind missing-field out-of-range unknown-regularizer bad-goal reserved-name"
 )
-_WARNINGS = "unreachable-gate shadowed-gate unused-param unused-role unused-declaration"
+_WARNINGS = (
+    "unreachable-gate shadowed-gate unused-param unused-role unused-declaration "
+    "overlapping-bind unbound-task-component"
+)
 CODES: dict[str, str] = {
     **{c: "error" for c in _ERRORS.split()},
     **{c: "warning" for c in _WARNINGS.split()},
