@@ -172,8 +172,12 @@ def plot(points: Sequence[CurvePoint], path: Path, title: str = "") -> None:
             if j == 0:
                 ax.set_ylabel(tag.split("/")[-1].replace("_", " "))
             ax.grid(alpha=0.3)
+    from matplotlib.ticker import FuncFormatter
+
+    thousands = FuncFormatter(lambda x, _: f"{x / 1000:g}k" if x else "0")
     for ax in axes[-1]:
         ax.set_xlabel("env steps")
+        ax.xaxis.set_major_formatter(thousands)
     axes[0][-1].legend(fontsize=7, loc="best", framealpha=0.8)
     save_figure(fig, path, title, dpi=130)
 
