@@ -12,9 +12,11 @@ from __future__ import annotations
 import importlib
 import json
 import os
+import pickle
 import platform
 import shutil
 import time
+import zipfile
 from collections.abc import Callable
 from pathlib import Path
 from typing import Any
@@ -22,7 +24,7 @@ from typing import Any
 from ..errors import SpecError, UsageError
 from . import lock
 from .config import TrainConfig
-from .library import Entry, PolicyLibrary
+from .library import Entry, LibraryError, PolicyLibrary
 
 DEFAULT_BASE = "recospec.train.trainer:scripted_base"
 
@@ -234,16 +236,22 @@ def _train_locked(config: TrainConfig, library: PolicyLibrary, spec, reward, *, 
     started = time.time()
     wall_before = 0.0
     if last is not None:
-        if last.vecnormalize.is_file():
-            venv = VecNormalize.load(str(last.vecnormalize), venv)
-            venv.training = True
-        else:
-            venv = _normalize(config, venv, hp)
-        model = learner_class(config.algo).load(last.model, env=venv, device=device,
-                                                tensorboard_log=tb_dir)
-        if last.replay_buffer.is_file():
-            model.load_replay_buffer(last.replay_buffer)
-        checkpoint.load_rng(last)
+        try:
+            if last.vecnormalize.is_file():
+                venv = VecNormalize.load(str(last.vecnormalize), venv)
+                venv.training = True
+            else:
+                venv = _normalize(config, venv, hp)
+            model = learner_class(config.algo).load(last.model, env=venv, device=device,
+                                                    tensorboard_log=tb_dir)
+            if last.replay_buffer.is_file():
+                model.load_replay_buffer(last.replay_buffer)
+            checkpoint.load_rng(last)
+        except (OSError, EOFError, ValueError, KeyError, zipfile.BadZipFile,
+                pickle.UnpicklingError) as exc:
+            raise LibraryError(f"expected a readable checkpoint in {last.path}, found "
+                               f"{type(exc).__name__}: {exc}; remove that folder to resume "
+                               "from the one before it") from None
         model.num_timesteps = last.steps
         wall_before = float(last.meta.get("wall_s", 0.0))
         venv.seed(config.seed + last.steps)

@@ -267,3 +267,14 @@ def test_a_corrupt_model_is_a_library_error(trained, tmp_path):
     (PolicyLibrary(copy).path(entry.key) / "model.zip").write_bytes(b"not a zip")
     with pytest.raises(RecoError, match="expected a readable model.zip"):
         PolicyLibrary(copy).load(entry.key, SPEC)
+
+
+def test_a_corrupt_checkpoint_is_our_error_on_resume(tmp_path):
+    lib = tmp_path / "lib"
+    folder = PolicyLibrary(lib).path(EntryKey(TASK, FAILURE, "M4", 0)) / "checkpoints"
+    ckpt = folder / "ckpt-0000000032"
+    ckpt.mkdir(parents=True)
+    (ckpt / "model.zip").write_bytes(b"not a zip")
+    (ckpt / checkpoint.MARKER).write_text('{"steps": 32}')
+    with pytest.raises(RecoError, match="expected a readable checkpoint in .*ckpt-0000000032"):
+        train(config(lib, resume=True, tensorboard=False), base=BASE)
