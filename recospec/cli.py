@@ -11,6 +11,8 @@ import argparse
 import importlib
 import sys
 
+from .errors import RecoError
+
 # command name -> (module under recospec.commands, one-line help)
 COMMANDS: dict[str, tuple[str, str]] = {
     "lint": ("lint", "check .reco files and print every diagnostic"),
@@ -71,6 +73,10 @@ def main(argv: list[str] | None = None) -> int:
         return code
     except KeyboardInterrupt:
         return 130
+    except RecoError as exc:
+        # every command's errors of ours end here unless it reports them itself: one line, 2
+        print(f"recospec: error: {exc}", file=sys.stderr)
+        return 2
     except BrokenPipeError:
         # the reader (e.g. `| head`) left: not an error of ours; silence the final flush too
         import os

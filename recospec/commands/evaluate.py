@@ -41,8 +41,6 @@ def register(parser: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from recospec.errors import RecoError
-
     problems = [why for bad, why in (
         (args.trials < 1, f"expected --trials >= 1, found {args.trials}"),
         (args.horizon < 1, f"expected --horizon >= 1, found {args.horizon}"),
@@ -55,11 +53,7 @@ def run(args: argparse.Namespace) -> int:
     if problems:
         print(f"recospec: error: {'; '.join(problems)}", file=sys.stderr)
         return 2
-    try:
-        return _run(args)
-    except RecoError as exc:
-        print(f"recospec: error: {exc}", file=sys.stderr)
-        return 2
+    return _run(args)  # our errors: recospec.cli prints them and exits 2
 
 
 def _run(args: argparse.Namespace) -> int:
