@@ -35,7 +35,8 @@ def test_the_robot_comes_from_the_installed_package_not_from_this_repository():
     assets = fetch_assets_dir()
     assert "gymnasium_robotics" in str(assets)
     theirs = {p.name for p in assets.iterdir()} | {p.name for p in assets.parent.rglob("*.stl")}
-    ours = [p for p in REPO.rglob("*") if p.name in theirs and ".git" not in p.parts]
+    skip = {".git", ".venv", "site-packages"}  # a virtual environment inside the checkout holds theirs
+    ours = [p for p in REPO.rglob("*") if p.name in theirs and not skip & set(p.parts)]
     assert ours == []
 
 
