@@ -39,16 +39,17 @@ from pathlib import Path
 
 import numpy as np
 
-from recospec.compiler import check
-from recospec.reward import CompiledReward
-from recospec.specindex import spec_for
+from recospec.compiler.algorithm import check
+from recospec.reward.compiled import CompiledReward
+from recospec.reward.settle import compile_descriptor
+from recospec.lang.specindex import spec_for
 
 ROOT = Path(__file__).resolve().parent.parent
 EXAMPLES = ROOT / "examples" / "descriptors"
 TASKS = ("sorting_vegetables", "soda_can_disposal", "toolbox_organization")
 CAN = "can_2"
 ACTION_DIM = 4  # Fetch: dx, dy, dz, gripper
-EPS, BIG = 1e-9, 1e12  # recospec.runtime's safe-division and clipping constants
+EPS, BIG = 1e-9, 1e12  # recospec.engine.runtime's safe-division and clipping constants
 LAMBDA1, LAMBDA2, ACTION_DELTA, SIGN_FLIP = 0.01, 0.01, 0.005, 0.01  # the task's `regularize`
 
 # The VLM names the can, so the role is settled statically and a batched reset binds once.
@@ -245,7 +246,7 @@ def bench_per_step(spec, steps: int, repeats: int, want_profile: bool) -> dict:
     trigger, s, s2, actions = make_batch(steps, seed=1)
     rows = [(row(s, i), actions[i], row(s2, i)) for i in range(steps)]
     trig = row(trigger, 0)
-    reco = CompiledReward.from_descriptor(spec, DESCRIPTOR, trigger_state=trig)
+    reco = compile_descriptor(spec, DESCRIPTOR, trigger_state=trig)
     hand = HandWrittenStep()
 
     def run_reco():
@@ -267,7 +268,7 @@ def bench_per_step(spec, steps: int, repeats: int, want_profile: bool) -> dict:
 
 def bench_batched(spec, n: int, repeats: int, want_profile: bool) -> dict:
     trigger, s, s2, actions = make_batch(n, seed=2)
-    reco = CompiledReward.from_descriptor(spec, DESCRIPTOR)
+    reco = compile_descriptor(spec, DESCRIPTOR)
     hand, tuned = HandWrittenBatch(), HandWrittenBatchTuned()
     tuned.reset(trigger)
     t0 = time.perf_counter()

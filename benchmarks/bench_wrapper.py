@@ -23,7 +23,7 @@ import gymnasium as gym
 import gymnasium_robotics
 import numpy as np
 
-from recospec.compiler import compile_descriptor
+from recospec.reward.settle import compile_descriptor
 from recospec.gym import (
     RecoRewardVectorWrapper,
     RecoRewardWrapper,
@@ -31,7 +31,7 @@ from recospec.gym import (
     fetch_obs_adapter,
     stack_states,
 )
-from recospec.loader import load_spec
+from recospec.lang.loader import load_spec
 
 ENV = "FetchPickAndPlace-v4"
 SPEC = Path(__file__).resolve().parents[1] / "specs" / "fetch_pick_and_place.reco"

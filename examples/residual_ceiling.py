@@ -26,10 +26,10 @@ import argparse
 
 import numpy as np
 
-from recospec.detect import DetectorInput
+from recospec.ports import DetectorInput
 from recospec.fetch.detector import SimStateDetector
 from recospec.fetch.recovery import ScriptedRecovery
-from recospec.metrics import TaskMetrics
+from recospec.reward.metrics import TaskMetrics
 from recospec.train.descriptors import compile_reward
 from recospec.train.dispatcher import Dispatcher
 from recospec.train.evaluation import failure_reset

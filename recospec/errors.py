@@ -10,11 +10,18 @@ from collections.abc import Sequence
 from typing import TYPE_CHECKING
 
 if TYPE_CHECKING:  # pragma: no cover
-    from .diagnostics import Diagnostic
+    from recospec.lang.diagnostics import Diagnostic
 
 
 class RecoError(Exception):
-    """Root of every error recospec raises on bad input."""
+    """Root of every error recospec raises on bad input.
+
+    The command line prints one line, its error prefix and the message, for any of them (in
+    ``recospec.cli.main``, the one place that prints errors) and exits with
+    ``exit_code`` (2: bad usage or unreadable input; subclasses may say 1).
+    """
+
+    exit_code = 2
 
 
 class RecoSyntaxError(RecoError):
@@ -56,3 +63,9 @@ class BindError(RecoError):
 
 class UsageError(RecoError):
     """A command-line or API call used wrongly (bad flags, missing task name, ...)."""
+
+
+class NotFoundError(RecoError):
+    """What a command was asked to show does not exist (a library entry, a task's logs): exit 1."""
+
+    exit_code = 1

@@ -8,8 +8,8 @@ from pathlib import Path
 import numpy as np
 from hypothesis import strategies as st
 
-from recospec.loader import load_spec
-from recospec.runtime import task_entities
+from recospec.lang.loader import load_spec
+from recospec.engine.runtime import task_entities
 
 ROOT = Path(__file__).resolve().parent.parent
 SPECS = ROOT / "specs"
@@ -18,6 +18,17 @@ TASK_FILES = {
     "soda_can_disposal": SPECS / "soda_can_disposal.reco",
     "toolbox_organization": SPECS / "toolbox_organization.reco",
 }
+
+
+def plan_of(spec, descriptor, **kwargs):
+    """The accepted plan of a descriptor (the compiler's check), or the rejection raised."""
+    from recospec.compiler.algorithm import check
+    from recospec.errors import DescriptorError
+
+    result = check(spec, descriptor, **kwargs)
+    if result.plan is None:
+        raise DescriptorError(result.rejection)
+    return result.plan
 
 
 @functools.cache

@@ -15,8 +15,8 @@ import functools
 
 from hypothesis import strategies as st
 
-from recospec import ir
-from recospec.parser import grammar_path, reserved_words
+from recospec.lang import ir
+from recospec.lang.parser import grammar_path, reserved_words
 
 _HEAD = "abcdefghijklmnopqrstuvwxyz_"
 NAMES = st.builds(
@@ -235,7 +235,7 @@ _PLAIN = st.characters(codec="ascii", categories=("L", "N"))
 @functools.lru_cache(maxsize=1)
 def _grammar_lark():
     """A plain Lark instance of our grammar: from_lark needs ``.grammar``, which a parser
-    loaded from Lark's cache (``recospec.parser.get_parser``) does not keep."""
+    loaded from Lark's cache (``recospec.lang.parser.get_parser``) does not keep."""
     from lark import Lark
 
     return Lark(grammar_path().read_text(encoding="utf-8"), parser="lalr", lexer="contextual")

@@ -25,8 +25,8 @@ from pathlib import Path
 import pytest
 
 from recospec.cli import main
-from recospec.rejection import REJECTION_CODES
-from recospec.specindex import spec_for
+from recospec.descriptor.rejection import REJECTION_CODES
+from recospec.lang.specindex import spec_for
 
 ROOT = Path(__file__).resolve().parent.parent
 EXAMPLES = ROOT / "examples" / "descriptors"

@@ -39,8 +39,8 @@ PROBE = """\
 import json, sys
 import recospec
 from recospec.cli import main
-from recospec.loader import load, shipped_specs_dir
-from recospec.parser import grammar_path
+from recospec.lang.loader import load, shipped_specs_dir
+from recospec.lang.parser import grammar_path
 
 result = load(sys.argv[1])
 print(json.dumps({
@@ -90,7 +90,7 @@ def test_wheel_contains_grammar_specs_and_commands(installed):
     _, wheel, _ = installed
     names = set(zipfile.ZipFile(wheel).namelist())
     for needed in ("recospec/grammar/reco.lark", "recospec/specs/stdlib.reco",
-                   "recospec/commands/fmt.py", "recospec/fmt.py"):
+                   "recospec/cli/commands/fmt.py", "recospec/lang/fmt/printer.py"):
         assert needed in names, needed
 
 

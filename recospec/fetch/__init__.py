@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import importlib
 
-from .registration import ENV_IDS, register_envs
+from recospec.fetch.registration import ENV_IDS, register_envs
 
 _LAZY = {
     "ScriptedBasePolicy": "base_policy",

@@ -10,7 +10,7 @@ from __future__ import annotations
 import importlib.util
 from pathlib import Path
 
-from ..errors import UsageError
+from recospec.errors import UsageError
 
 SCENE_FILE = "pick_and_place.xml"
 

@@ -1,6 +1,6 @@
 """Scripted base policies: the frozen VLA's stand-in for the three Fetch tasks.
 
-:class:`ScriptedBasePolicy` implements :class:`recospec.policy.BasePolicy`. From the nominal
+:class:`ScriptedBasePolicy` implements :class:`recospec.ports.BasePolicy`. From the nominal
 start it solves the task: it picks every object not yet in its goal receptacle (greedy order:
 the shortest reach plus carry from where the gripper is) and drops it into its goal, spread
 over a few spots per receptacle; in the toolbox task it then goes round the open lid and pushes
@@ -64,13 +64,23 @@ from typing import Any
 
 import numpy as np
 
-from ..errors import UsageError
-from . import layout as L
-from . import skills as S
-from .controllers import CLOSE, GAIN, GRIP_COMMAND, MAX_SPEED, OPEN, PHASES, Phase, Script, fixed
-from .failures import FAILURES
-from .observation import ObsView, obs_layout
-from .tasks import TASKS, TaskDef
+from recospec.errors import UsageError
+from recospec.fetch import layout as L
+from recospec.fetch import skills as S
+from recospec.fetch.controllers import (
+    CLOSE,
+    GAIN,
+    GRIP_COMMAND,
+    MAX_SPEED,
+    OPEN,
+    PHASES,
+    Phase,
+    Script,
+    fixed,
+)
+from recospec.fetch.failures import FAILURES
+from recospec.fetch.observation import ObsView, obs_layout
+from recospec.fetch.tasks import TASKS, TaskDef
 
 #: Per-failure probability that one object's pick and place fails that way (the lid: that it
 #: is left open). Chosen so that, with this controller's own misses (nominal success 0.90,

@@ -59,9 +59,9 @@ def run_task(task: str, trials: int = 20, seed: int = 0,
     """``trials`` nominal-start episodes of ``task``'s base policy with failure injection."""
     import gymnasium as gym
 
-    from .base_policy import ScriptedBasePolicy
-    from .detector import SimStateDetector
-    from .registration import ENV_IDS
+    from recospec.fetch.base_policy import ScriptedBasePolicy
+    from recospec.fetch.detector import SimStateDetector
+    from recospec.fetch.registration import ENV_IDS
 
     env = gym.make(ENV_IDS[task])
     policy = ScriptedBasePolicy(task, rates=rates)
@@ -99,7 +99,7 @@ def run_baseline(tasks: Iterable[str] = TASK_ORDER, trials: int = 20, seed: int 
 
 def markdown(results: list[TaskBaseline]) -> str:
     """The result table, then each task's failure counts."""
-    from .failures import FAILURES
+    from recospec.fetch.failures import FAILURES
 
     head = ("| task | trials | M1 success | binomial s.e. | mean Q-score | no failure injected "
             "(succeeded) | env steps | wall s |")

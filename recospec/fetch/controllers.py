@@ -32,7 +32,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .observation import ObsView
+from recospec.fetch.observation import ObsView
 
 GAIN = 8.0  # action units per metre of error
 MAX_SPEED = 0.8  # largest |action| per axis the scripted moves command

@@ -24,8 +24,8 @@ from typing import Any
 
 import numpy as np
 
-from ..errors import UsageError
-from .failures import FAILURES
+from recospec.errors import UsageError
+from recospec.fetch.failures import FAILURES
 
 POLICIES = ("recovery", "base")
 
@@ -59,7 +59,7 @@ def _plain(x: Any) -> Any:
 
 def default_failure(task: str) -> str:
     """The task's first failure in spec order."""
-    from .spec import task_decl
+    from recospec.fetch.spec import task_decl
 
     return task_decl(task).failures[0].name
 
@@ -82,17 +82,17 @@ def run_demo(task: str, failure: str | None = None, *, seed: int = 0,
 
     import recospec.fetch  # noqa: F401  (registers the ids)
 
-    from .. import check
-    from ..detect import DetectorInput
-    from ..gym.reward_wrapper import RecoRewardWrapper
-    from ..reward import CompiledReward
-    from ..trace import accepted_lines, rejected_lines, trigger_lines
-    from .base_policy import ScriptedBasePolicy
-    from .detector import SimStateDetector
-    from .recovery import ScriptedRecovery
-    from .registration import ENV_IDS
-    from .spec import task_decl, task_spec
-    from .state import task_adapter
+    from recospec.compiler.algorithm import check
+    from recospec.ports import DetectorInput
+    from recospec.gym.reward_wrapper import RecoRewardWrapper
+    from recospec.reward.settle import settle
+    from recospec.compiler.trace import accepted_lines, rejected_lines, trigger_lines
+    from recospec.fetch.base_policy import ScriptedBasePolicy
+    from recospec.fetch.detector import SimStateDetector
+    from recospec.fetch.recovery import ScriptedRecovery
+    from recospec.fetch.registration import ENV_IDS
+    from recospec.fetch.spec import task_decl, task_spec
+    from recospec.fetch.state import task_adapter
 
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
@@ -114,14 +114,13 @@ def run_demo(task: str, failure: str | None = None, *, seed: int = 0,
             lines.append("detector    no failure seen")
             _write_trace(result, out, lines, trace)
             return result
-        checked = check(spec, descriptor, trigger_state=trigger)
+        checked, reward = settle(spec, check(spec, descriptor), trigger)
         trace["check"] = checked.to_json()
         if not checked.accepted:
             lines += ["rejected", *rejected_lines(checked)]
             _write_trace(result, out, lines, trace)
             return result
         result.accepted = True
-        reward = CompiledReward(spec, checked.plan).reset(trigger)
         lines += ["accepted", *accepted_lines(checked, full=True, spec=spec),
                   *trigger_lines(reward, trigger)]
         trace["bindings"] = reward.bindings

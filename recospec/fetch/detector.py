@@ -1,6 +1,6 @@
 """The failure detector: the VLM's stand-in, reading the simulator state.
 
-:class:`SimStateDetector` implements :class:`recospec.detect.Detector`. It judges the state
+:class:`SimStateDetector` implements :class:`recospec.ports.Detector`. It judges the state
 (``DetectorInput.state``, the docs/state.md state of ``env.unwrapped.task_state()``) with the
 spec's own gates (``inside``, ``on_surface``, ``holding``, ``closed``, bound by the interpreter),
 never with ``info["failure"]``, and answers with a descriptor exactly as a VLM would: a failure
@@ -46,12 +46,12 @@ from typing import Any
 
 import numpy as np
 
-from ..compiler import vocabulary
-from ..detect import DetectorInput
-from ..errors import UsageError
-from ..labels import normalize_label
-from ..runtime import SCALAR, Binder, make_view, task_entities
-from .spec import failure_mask, task_decl, task_spec
+from recospec.compiler.algorithm import vocabulary
+from recospec.ports import DetectorInput
+from recospec.errors import UsageError
+from recospec.lang.labels import normalize_label
+from recospec.engine.runtime import SCALAR, Binder, make_view, task_entities
+from recospec.fetch.spec import failure_mask, task_decl, task_spec
 
 #: The paper's per-task detector accuracies (aggregate, appendix).
 PAPER_ACCURACY = {"sorting_vegetables": 0.875, "soda_can_disposal": 0.868,

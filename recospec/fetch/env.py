@@ -22,19 +22,19 @@ import numpy as np
 from gymnasium import spaces
 from gymnasium.envs.mujoco import MujocoEnv
 
-from ..errors import UsageError
-from .assets import fetch_scene_file
-from .entities import ENTITY_MAPS
-from .failures import failure_plan
-from .observation import obs_layout
-from .placement import PlacementError
-from .plan import SETTLE_STEPS, SettleError, execute
-from .rendering import ensure_offscreen_gl
-from .scenes import SCENES
-from .sim import N_SUBSTEPS, FetchDriver, reset_to_home
-from .spec import task_metrics
-from .state import full_requirements, task_adapter
-from .tasks import TASKS
+from recospec.errors import UsageError
+from recospec.fetch.assets import fetch_scene_file
+from recospec.fetch.entities import ENTITY_MAPS
+from recospec.fetch.failures import failure_plan
+from recospec.fetch.observation import obs_layout
+from recospec.fetch.placement import PlacementError
+from recospec.fetch.plan import SETTLE_STEPS, SettleError, execute
+from recospec.fetch.rendering import ensure_offscreen_gl
+from recospec.fetch.scenes import SCENES
+from recospec.fetch.sim import N_SUBSTEPS, FetchDriver, reset_to_home
+from recospec.fetch.spec import task_metrics
+from recospec.fetch.state import full_requirements, task_adapter
+from recospec.fetch.tasks import TASKS
 
 RESET_ATTEMPTS = 4
 _STATE = mujoco.mjtState.mjSTATE_INTEGRATION

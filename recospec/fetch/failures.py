@@ -18,12 +18,12 @@ from collections.abc import Callable
 
 import numpy as np
 
-from ..errors import UsageError
-from . import layout as L
-from .objects import BROCCOLI, CORN, PUMPKIN
-from .placement import PlacementError, Pose
-from .plan import Plan
-from .tasks import TASKS, TaskDef, open_lid_angle, place_progress
+from recospec.errors import UsageError
+from recospec.fetch import layout as L
+from recospec.fetch.objects import BROCCOLI, CORN, PUMPKIN
+from recospec.fetch.placement import PlacementError, Pose
+from recospec.fetch.plan import Plan
+from recospec.fetch.tasks import TASKS, TaskDef, open_lid_angle, place_progress
 
 Initializer = Callable[[TaskDef, np.random.Generator], Plan]
 FAILURES: dict[str, dict[str, Initializer]] = {name: {} for name in TASKS}

@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .tasks import TaskDef
+from recospec.fetch.tasks import TaskDef
 
 
 def obs_layout(task: TaskDef) -> dict[str, slice]:

@@ -12,8 +12,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .layout import Region
-from .objects import Footprint, ObjectKind
+from recospec.fetch.layout import Region
+from recospec.fetch.objects import Footprint, ObjectKind
 
 MARGIN = 0.008  # clearance kept between footprints
 

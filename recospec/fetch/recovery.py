@@ -14,7 +14,7 @@ Objects are set down inside (still held when they pass below the rim) rather tha
 above, so the Q-score rises while the gripper is still at the object: the compiled reward's
 grasp and distance potentials then show the recovery's progress.
 
-It has the :class:`recospec.policy.BasePolicy` shape (``reset``, ``act`` -> action and latent)
+It has the :class:`recospec.ports.BasePolicy` shape (``reset``, ``act`` -> action and latent)
 so that a demo or an evaluation can swap it for the base policy; its latent is empty
 (``latent_dim = 0``): it is a stand-in for the whole corrected policy, not for a VLA.
 """
@@ -26,12 +26,12 @@ from typing import Any
 
 import numpy as np
 
-from ..errors import UsageError
-from . import skills as S
-from .controllers import CLOSE, OPEN, Phase, Script, fixed
-from .failures import FAILURES
-from .observation import ObsView, obs_layout
-from .tasks import TASKS, Receptacle
+from recospec.errors import UsageError
+from recospec.fetch import skills as S
+from recospec.fetch.controllers import CLOSE, OPEN, Phase, Script, fixed
+from recospec.fetch.failures import FAILURES
+from recospec.fetch.observation import ObsView, obs_layout
+from recospec.fetch.tasks import TASKS, Receptacle
 
 HELD = ("can_held_not_released", "object_grasped_not_inserted")
 BIN_OPENING_Z = 0.45  # a held can goes over the bin's opening at least this high

@@ -15,9 +15,9 @@ from collections.abc import Callable
 
 import mujoco
 
-from . import layout as L
-from .assets import fetch_scene_file
-from .objects import BROCCOLI, CABLE, CAMERA_BOX, CAN, CORN, PUMPKIN, ObjectKind
+from recospec.fetch import layout as L
+from recospec.fetch.assets import fetch_scene_file
+from recospec.fetch.objects import BROCCOLI, CABLE, CAMERA_BOX, CAN, CORN, PUMPKIN, ObjectKind
 
 _GEOM_TYPES = {
     "sphere": mujoco.mjtGeom.mjGEOM_SPHERE,

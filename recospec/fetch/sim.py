@@ -14,7 +14,7 @@ from __future__ import annotations
 import mujoco
 import numpy as np
 
-from . import layout as L
+from recospec.fetch import layout as L
 
 N_SUBSTEPS = 20
 MAX_STEP = 0.05  # metres per unit action, per step (Fetch's pos_ctrl scale)

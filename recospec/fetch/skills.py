@@ -11,10 +11,10 @@ from __future__ import annotations
 
 import numpy as np
 
-from . import layout as L
-from .controllers import CLOSE, KEEP, OPEN, Phase, fixed
-from .observation import ObsView
-from .tasks import Receptacle, TaskDef
+from recospec.fetch import layout as L
+from recospec.fetch.controllers import CLOSE, KEEP, OPEN, Phase, fixed
+from recospec.fetch.observation import ObsView
+from recospec.fetch.tasks import Receptacle, TaskDef
 
 #: Transit heights over each task's scene (above every rim and every object carried).
 TRANSIT = {"sorting_vegetables": 0.56, "soda_can_disposal": 0.62, "toolbox_organization": 0.66}

@@ -9,9 +9,10 @@ from __future__ import annotations
 
 from functools import cache
 
-from .. import ir
-from ..loader import load_spec, shipped_specs_dir
-from ..metrics import TaskMetrics
+from recospec.lang import ir
+from recospec.lang.loader import load_spec
+from recospec.lang.shipped import shipped_specs_dir
+from recospec.reward.metrics import TaskMetrics
 
 
 @cache

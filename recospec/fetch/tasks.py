@@ -13,10 +13,10 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from . import layout as L
-from .objects import BROCCOLI, CABLE, CAMERA_BOX, CAN, CORN, PUMPKIN, ObjectKind
-from .placement import Placer, Pose
-from .plan import Plan
+from recospec.fetch import layout as L
+from recospec.fetch.objects import BROCCOLI, CABLE, CAMERA_BOX, CAN, CORN, PUMPKIN, ObjectKind
+from recospec.fetch.placement import Placer, Pose
+from recospec.fetch.plan import Plan
 
 
 @dataclass(frozen=True)

@@ -13,7 +13,7 @@ from collections.abc import Iterable
 
 import numpy as np
 
-from ..errors import BindError
+from recospec.errors import BindError
 
 _MAX_GROUPS = 256  # one bit each in a Python int mask; a sanity bound, not a hard limit
 

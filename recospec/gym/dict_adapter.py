@@ -15,8 +15,8 @@ from typing import Any
 
 import numpy as np
 
-from ..errors import BindError, UsageError
-from .adapter import Requirements, empty_state, required
+from recospec.errors import BindError, UsageError
+from recospec.gym.adapter import Requirements, empty_state, required
 
 Index = int | slice | tuple[int, int]
 ObsFn = Callable[[Mapping[str, Any]], Any]

@@ -18,8 +18,8 @@ from typing import Any
 
 import numpy as np
 
-from .dict_adapter import DictObsAdapter
-from .mujoco_adapter import MujocoAdapter
+from recospec.gym.dict_adapter import DictObsAdapter
+from recospec.gym.mujoco_adapter import MujocoAdapter
 
 FETCH_FINGERS = ("robot0:l_gripper_finger_link", "robot0:r_gripper_finger_link")
 GRIP_POS, OBJECT_POS, OBJECT_REL_POS, GRIPPER_STATE = (0, 3), (3, 6), (6, 9), (9, 11)

@@ -21,9 +21,9 @@ from typing import Any
 import mujoco
 import numpy as np
 
-from ..errors import BindError, UsageError
-from .adapter import Requirements, empty_state, required
-from .contact_table import ContactTable, geoms_of_bodies, opposed, subtree_bodies
+from recospec.errors import BindError, UsageError
+from recospec.gym.adapter import Requirements, empty_state, required
+from recospec.gym.contact_table import ContactTable, geoms_of_bodies, opposed, subtree_bodies
 
 ObjType = str  # "body" | "site" | "joint" | "geom"
 EntitySource = str | tuple[ObjType, str] | Callable[[Any], Any]

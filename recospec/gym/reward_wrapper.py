@@ -22,8 +22,8 @@ from typing import Any
 import gymnasium as gym
 import numpy as np
 
-from ..errors import UsageError
-from .adapter import Adapter
+from recospec.errors import UsageError
+from recospec.gym.adapter import Adapter
 
 TRIGGERS = ("reset", "manual")
 

@@ -26,9 +26,9 @@ import gymnasium as gym
 import numpy as np
 from gymnasium.vector import AutoresetMode, VectorEnv, VectorWrapper
 
-from ..errors import UsageError
-from .adapter import Adapter, stack_states
-from .reward_wrapper import action_as_residual
+from recospec.errors import UsageError
+from recospec.gym.adapter import Adapter, stack_states
+from recospec.gym.reward_wrapper import action_as_residual
 
 
 def merge_rows(old: dict, new: dict, rows: np.ndarray) -> dict:

@@ -14,7 +14,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .library import Entry, LibraryError
+from recospec.train.library import Entry, LibraryError
 
 LEARNERS = {"ppo": "stable_baselines3:PPO", "sac": "stable_baselines3:SAC"}
 
@@ -30,7 +30,7 @@ class ResidualActor:
     """``act(latent) -> a_r`` (deterministic: the mean action), clipped to [-1, 1]."""
 
     def __init__(self, model, normalizer=None, label: str = "", scales=None, learner: str = ""):
-        from .residual import ResidualScales
+        from recospec.train.residual import ResidualScales
 
         self.model = model
         self.normalizer = normalizer
@@ -48,7 +48,7 @@ class ResidualActor:
         if learner not in LEARNERS or not model_path.is_file():
             raise LibraryError(f"expected model.zip and a learner in {sorted(LEARNERS)} in "
                                f"{entry.path}, found {learner!r}")
-        from .residual import DEFAULT_SCALE, ResidualScales
+        from recospec.train.residual import DEFAULT_SCALE, ResidualScales
 
         try:
             model = learner_class(learner).load(model_path, device=device)

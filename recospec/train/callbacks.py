@@ -21,7 +21,7 @@ from pathlib import Path
 import numpy as np
 from stable_baselines3.common.callbacks import BaseCallback
 
-from . import checkpoint
+from recospec.train import checkpoint
 
 LOGGED_PREFIXES = ("reco/", "episode/")
 _SKIP = ("reco/active", "reco/env_reward")

@@ -14,9 +14,9 @@ import math
 from dataclasses import asdict, dataclass, field
 from typing import Any
 
-from ..errors import UsageError
-from .descriptors import VARIANTS
-from .residual import GRIPPER_SCALE
+from recospec.errors import UsageError
+from recospec.train.descriptors import VARIANTS
+from recospec.train.residual import GRIPPER_SCALE
 
 ALGOS = ("ppo", "sac")
 

@@ -19,9 +19,9 @@ from collections.abc import Iterable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
-from ..errors import UsageError
-from .library import Entry, PolicyLibrary
-from .report import save_figure
+from recospec.errors import UsageError
+from recospec.train.library import Entry, PolicyLibrary
+from recospec.train.report import save_figure
 
 TAGS = ("episode/success", "episode/qscore_gain", "episode/qscore")
 VARIANT_ORDER = ("M2", "M3", "M4", "potential")

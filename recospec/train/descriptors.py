@@ -14,8 +14,8 @@ from __future__ import annotations
 from collections.abc import Mapping
 from typing import Any
 
-from .. import ir
-from ..errors import UsageError
+from recospec.lang import ir
+from recospec.errors import UsageError
 
 VARIANTS = ("M2", "M3", "M4", "potential")
 
@@ -62,7 +62,7 @@ def canonical_descriptor(spec: ir.Spec, task: str, failure: str,
 def compile_reward(spec: ir.Spec, task: str, failure: str, variant: str = "M4", *,
                    descriptor: Mapping[str, Any] | None = None, gamma: float = 0.99):
     """The compiled reward of ``variant`` for the canonical (or the given) descriptor."""
-    from ..reward import compile_descriptor
+    from recospec.reward.settle import compile_descriptor
 
     if variant not in VARIANTS:
         raise UsageError(f"expected a variant in {', '.join(VARIANTS)}, found {variant!r}")

@@ -17,8 +17,8 @@ from collections.abc import Mapping
 from dataclasses import dataclass
 from typing import Any
 
-from ..errors import UsageError
-from ..labels import normalize_label
+from recospec.errors import UsageError
+from recospec.lang.labels import normalize_label
 
 
 def activation(confidence: float, category: str | None, trained, threshold: float) -> int:
@@ -54,7 +54,7 @@ class Dispatcher:
             raise UsageError(f"expected a monitoring interval >= 1, found {interval}")
         if not (0.0 <= threshold <= 1.0):
             raise UsageError(f"expected a deployment threshold in [0, 1], found {threshold}")
-        from ..compiler import vocabulary
+        from recospec.compiler.algorithm import vocabulary
 
         self.vocab = vocabulary(task).failures
         self.policies = dict(policies)

@@ -22,9 +22,9 @@ import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
-from ..errors import DescriptorError, UsageError
-from ..policy import BasePolicy
-from .residual import ResidualScales, compose_action
+from recospec.errors import DescriptorError, UsageError
+from recospec.ports import BasePolicy
+from recospec.train.residual import ResidualScales, compose_action
 
 RESET_TRIES = 4
 
@@ -44,7 +44,7 @@ def default_adapter(env: gym.Env):
             f"expected adapter= for an env that is not a recospec Fetch task env, found "
             f"{type(env.unwrapped).__name__}"
         )
-    from ..fetch.state import task_adapter
+    from recospec.fetch.state import task_adapter
 
     return task_adapter(task)
 
@@ -54,7 +54,7 @@ class ResidualRecoveryEnv(gym.Env):
 
     Args:
         env: the task env, with its time limit (``gym.make(..., max_episode_steps=100)``).
-        base: the frozen :class:`~recospec.policy.BasePolicy`.
+        base: the frozen :class:`~recospec.ports.BasePolicy`.
         reward: the ``CompiledReward`` (its variant decides M2/M3/M4/potential).
         failure: the failure initializer's name, passed as ``reset(options={"failure": ...})``;
             ``None`` only for envs without initializers (tests).
@@ -73,10 +73,10 @@ class ResidualRecoveryEnv(gym.Env):
                  adapter: Any = None, scales: ResidualScales | None = None,
                  metrics: Any = None, state_fn: Callable[[Any], np.ndarray] = flat_state,
                  scene_check: Any = None):
-        from ..gym.reward_wrapper import RecoRewardWrapper
+        from recospec.gym.reward_wrapper import RecoRewardWrapper
 
         if not isinstance(base, BasePolicy):
-            raise UsageError(f"expected a BasePolicy (recospec.policy), found {type(base).__name__}")
+            raise UsageError(f"expected a BasePolicy (recospec.ports), found {type(base).__name__}")
         if not isinstance(env.action_space, spaces.Box):
             raise UsageError(f"expected a Box action space, found {env.action_space}")
         self.base = base

@@ -7,7 +7,7 @@ every ``interval`` steps asks the detector what it sees. The dispatcher
 (:mod:`recospec.train.dispatcher`) switches on the library policy of the detected category
 (beta = 1) or leaves the base alone (beta = 0); M1 never has a residual. The trial ends when the
 task's success predicate holds or at the horizon; success and Q-score come from the spec
-(:class:`recospec.metrics.TaskMetrics`). M2, M3 and M4 each load the library entries of one
+(:class:`recospec.reward.metrics.TaskMetrics`). M2, M3 and M4 each load the library entries of one
 seed (one entry per failure); several seeds give several sets of trials, pooled in the table.
 """
 
@@ -21,12 +21,12 @@ from typing import Any
 
 import numpy as np
 
-from ..detect import DetectorInput
-from ..errors import UsageError
-from .config import EntryKey
-from .library import LibraryError, PolicyLibrary
-from .report import TrialResult
-from .residual import compose_action
+from recospec.ports import DetectorInput
+from recospec.errors import UsageError
+from recospec.train.config import EntryKey
+from recospec.train.library import LibraryError, PolicyLibrary
+from recospec.train.report import TrialResult
+from recospec.train.residual import compose_action
 
 DEFAULT_DETECTOR = "recospec.train.evaluation:sim_detector"
 
@@ -38,7 +38,7 @@ def sim_detector(*, spec, task: str, env=None, confusion: bool = True, seed: int
     ``recospec.vlm.detector:make_detector`` takes the same arguments, and since it looks at
     images the evaluation renders the env and hands it the last five frames.
     """
-    from ..fetch.detector import make_detector
+    from recospec.fetch.detector import make_detector
 
     return make_detector(spec, task, env, confusion=confusion, seed=seed)
 
@@ -157,9 +157,9 @@ def run_trial(env, base, metrics, dispatcher, detector, decl, failure: str, env_
 def run_job(job: EvalJob, *, env_fn: Callable | None = None) -> list[TrialResult]:
     import torch
 
-    from ..metrics import TaskMetrics
-    from .dispatcher import Dispatcher
-    from .trainer import DEFAULT_BASE, load_task_spec, make_task_env, resolve
+    from recospec.reward.metrics import TaskMetrics
+    from recospec.train.dispatcher import Dispatcher
+    from recospec.train.trainer import DEFAULT_BASE, load_task_spec, make_task_env, resolve
 
     torch.set_num_threads(1)
     spec = load_task_spec(job.task, job.specs)
@@ -183,7 +183,7 @@ def run_job(job: EvalJob, *, env_fn: Callable | None = None) -> list[TrialResult
         dispatcher = Dispatcher(decl, policies, job.threshold, job.interval)
     frames = None
     if wants_frames:
-        from ..vlm.frames import FrameHistory
+        from recospec.vlm.frames import FrameHistory
 
         # the last five frames, one per monitoring interval: what the VLM sees when asked
         frames = FrameHistory(size=5, interval=max(1, job.interval))

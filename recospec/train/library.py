@@ -20,9 +20,9 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from ..errors import RecoError
-from .checkpoint import write_json_atomic
-from .config import EntryKey
+from recospec.errors import RecoError
+from recospec.train.checkpoint import write_json_atomic
+from recospec.train.config import EntryKey
 
 META = "meta.json"
 
@@ -101,7 +101,7 @@ class PolicyLibrary:
 
     def running(self) -> list[Path]:
         """Entry folders a live process is training now (it holds their lock)."""
-        from . import lock
+        from recospec.train import lock
 
         if not self.root.is_dir():
             return []
@@ -143,7 +143,7 @@ class PolicyLibrary:
     def record_evaluation(self, key: EntryKey, name: str, results: dict[str, Any]) -> Entry:
         """Add evaluation results under ``meta["evaluation"][name]`` (under the entry's lock, so
         two evaluations recording at once both keep their results)."""
-        from . import lock
+        from recospec.train import lock
 
         with lock.hold(self.path(key), f"library entry {key.label()}", wait=True):
             entry = self.get(key)
@@ -153,8 +153,8 @@ class PolicyLibrary:
 
     def verify(self, entry: Entry, spec) -> None:
         """Raise :class:`FingerprintMismatch` unless ``entry`` was trained on ``spec``'s reward."""
-        from ..compiler import spec_fingerprint
-        from .descriptors import compile_reward
+        from recospec.compiler.algorithm import spec_fingerprint
+        from recospec.train.descriptors import compile_reward
 
         problems = []
         current = spec_fingerprint(spec)
@@ -177,7 +177,7 @@ class PolicyLibrary:
 
     def load(self, key: EntryKey, spec, *, device: str = "cpu"):
         """The entry's frozen residual actor, after checking its fingerprints against ``spec``."""
-        from .actor import ResidualActor
+        from recospec.train.actor import ResidualActor
 
         entry = self.get(key)
         self.verify(entry, spec)

@@ -16,7 +16,7 @@ import os
 from collections.abc import Iterator
 from pathlib import Path
 
-from ..errors import RecoError
+from recospec.errors import RecoError
 
 LOCK = ".lock"
 

@@ -24,9 +24,9 @@ from concurrent.futures import ProcessPoolExecutor, as_completed
 from dataclasses import dataclass
 from multiprocessing import get_context
 
-from ..errors import UsageError
-from .config import TrainConfig
-from .trainer import DEFAULT_BASE
+from recospec.errors import UsageError
+from recospec.train.config import TrainConfig
+from recospec.train.trainer import DEFAULT_BASE
 
 BACKENDS = ("process", "ray")
 
@@ -44,8 +44,8 @@ class JobResult:
 
 
 def _run_job(config: TrainConfig, base: str, device: str = "cpu") -> JobResult:
-    from ..errors import RecoError
-    from .trainer import train
+    from recospec.errors import RecoError
+    from recospec.train.trainer import train
 
     try:
         entry = train(config, base=base, device=device)

@@ -22,7 +22,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..errors import UsageError
+from recospec.errors import UsageError
 
 DEFAULT_SCALE = 0.25  # the paper's default residual scale (x, y, z)
 GRIPPER_SCALE = 0.5  # see the module docstring: authority over the base's +-0.2 gripper

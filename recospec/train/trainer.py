@@ -21,10 +21,10 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
-from ..errors import SpecError, UsageError
-from . import lock
-from .config import TrainConfig
-from .library import Entry, LibraryError, PolicyLibrary
+from recospec.errors import SpecError, UsageError
+from recospec.train import lock
+from recospec.train.config import TrainConfig
+from recospec.train.library import Entry, LibraryError, PolicyLibrary
 
 DEFAULT_BASE = "recospec.train.trainer:scripted_base"
 
@@ -35,14 +35,14 @@ def scripted_base(env):
     Recovery episodes start in the failure state; a base that also drops the other objects at
     its nominal rates would mix new failures into every episode (and every evaluation trial).
     """
-    from ..fetch.base_policy import ScriptedBasePolicy
+    from recospec.fetch.base_policy import ScriptedBasePolicy
 
     return ScriptedBasePolicy(env.task.name, rates={})
 
 
 def load_task_spec(task: str, specs=()):
     """The checked spec that defines ``task`` (explicit files first, then the shipped specs)."""
-    from ..specindex import SpecIndex
+    from recospec.lang.specindex import SpecIndex
 
     _, result = SpecIndex(list(specs)).for_task(task)
     if result is None:
@@ -76,7 +76,7 @@ def resolve(target: str) -> Callable:
 def make_task_env(task: str, episode_steps: int, render_mode: str | None = None):
     import gymnasium as gym
 
-    from ..fetch.registration import ENV_IDS, register_envs
+    from recospec.fetch.registration import ENV_IDS, register_envs
 
     register_envs()
     if task not in ENV_IDS:
@@ -91,10 +91,10 @@ def env_factory(config: TrainConfig, spec, rank: int, base: str = DEFAULT_BASE,
     def build():
         from stable_baselines3.common.monitor import Monitor
 
-        from ..metrics import TaskMetrics
-        from .descriptors import compile_reward
-        from .env import ResidualRecoveryEnv
-        from .residual import ResidualScales
+        from recospec.reward.metrics import TaskMetrics
+        from recospec.train.descriptors import compile_reward
+        from recospec.train.env import ResidualRecoveryEnv
+        from recospec.train.residual import ResidualScales
 
         inner = env_fn() if env_fn is not None else make_task_env(config.task, config.episode_steps)
         policy = resolve(base)(inner.unwrapped)
@@ -124,7 +124,7 @@ def _policy_kwargs(hp: dict[str, Any]) -> dict[str, Any]:
 def build_model(config: TrainConfig, venv, tb_dir: str | None, device: str = "auto"):
     from stable_baselines3 import PPO, SAC
 
-    from .policies import AsymmetricPPOPolicy, AsymmetricSACPolicy
+    from recospec.train.policies import AsymmetricPPOPolicy, AsymmetricSACPolicy
 
     hp = config.hyperparameters()
     common = {"gamma": hp["gamma"], "learning_rate": hp["learning_rate"], "seed": config.seed,
@@ -143,7 +143,7 @@ def _versions() -> dict[str, str]:
     import stable_baselines3
     import torch
 
-    from .. import __version__
+    from recospec import __version__
 
     return {"recospec": __version__, "stable_baselines3": stable_baselines3.__version__,
             "torch": torch.__version__, "gymnasium": gymnasium.__version__,
@@ -160,7 +160,7 @@ def train(config: TrainConfig, *, base: str = DEFAULT_BASE, env_fn: Callable | N
     """
     import torch
 
-    from .descriptors import compile_reward
+    from recospec.train.descriptors import compile_reward
 
     if torch_threads:
         torch.set_num_threads(torch_threads)
@@ -179,7 +179,7 @@ def train(config: TrainConfig, *, base: str = DEFAULT_BASE, env_fn: Callable | N
 
 def run_record(config: TrainConfig, spec, reward, base: str) -> dict[str, Any]:
     """What a checkpoint must match to be resumed: the reward, the learner, its settings."""
-    from ..compiler import spec_fingerprint
+    from recospec.compiler.algorithm import spec_fingerprint
 
     return {"spec_fingerprint": spec_fingerprint(spec), "reward_fingerprint": reward.fingerprint,
             "algo": config.algo, "preset": config.preset,
@@ -209,11 +209,11 @@ def _train_locked(config: TrainConfig, library: PolicyLibrary, spec, reward, *, 
     from stable_baselines3.common.callbacks import CallbackList
     from stable_baselines3.common.vec_env import DummyVecEnv, VecNormalize
 
-    from ..compiler import spec_fingerprint
-    from . import checkpoint
-    from .actor import learner_class
-    from .callbacks import CheckpointCallback, ProgressCallback, RewardTermsCallback
-    from .descriptors import canonical_descriptor
+    from recospec.compiler.algorithm import spec_fingerprint
+    from recospec.train import checkpoint
+    from recospec.train.actor import learner_class
+    from recospec.train.callbacks import CheckpointCallback, ProgressCallback, RewardTermsCallback
+    from recospec.train.descriptors import canonical_descriptor
 
     key = config.key
     folder = library.path(key)

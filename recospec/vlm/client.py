@@ -38,8 +38,14 @@ from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 from typing import Any
 
-from ..errors import UsageError
-from .errors import VLMConnectionError, VLMError, VLMHTTPError, VLMResponseError, VLMTimeoutError
+from recospec.errors import UsageError
+from recospec.vlm.errors import (
+    VLMConnectionError,
+    VLMError,
+    VLMHTTPError,
+    VLMResponseError,
+    VLMTimeoutError,
+)
 
 log = logging.getLogger("recospec.vlm")
 

@@ -22,8 +22,8 @@ from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
-from ..errors import UsageError
-from ..labels import normalize_label
+from recospec.errors import UsageError
+from recospec.lang.labels import normalize_label
 
 NONE = "none"
 
@@ -165,6 +165,6 @@ def predicted_failure(task, descriptor: Mapping[str, Any] | None) -> str | None:
     label = descriptor.get("failure") if isinstance(descriptor, Mapping) else None
     if not isinstance(label, str):
         return None
-    from ..compiler import vocabulary
+    from recospec.compiler.algorithm import vocabulary
 
     return vocabulary(task).failures.get(normalize_label(label))

@@ -29,16 +29,17 @@ import logging
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Any, Literal
 
-from ..compiler import VARIANTS, CheckResult, check
-from ..errors import UsageError
-from . import prompt
-from .errors import VLMError
-from .frames import DEFAULT_INTERVAL_S
+from recospec.compiler.algorithm import VARIANTS, CheckResult
+from recospec.reward.settle import check
+from recospec.errors import UsageError
+from recospec.vlm import prompt
+from recospec.vlm.errors import VLMError
+from recospec.vlm.frames import DEFAULT_INTERVAL_S
 
 if TYPE_CHECKING:  # pragma: no cover
-    from .. import ir
-    from ..detect import DetectorInput
-    from .client import ChatClient
+    from recospec.lang import ir
+    from recospec.ports import DetectorInput
+    from recospec.vlm.client import ChatClient
 
 log = logging.getLogger("recospec.vlm")
 
@@ -67,7 +68,7 @@ class Attempt:
 
 @dataclass
 class VLMDetector:
-    """A :class:`~recospec.detect.Detector` backed by a chat-completions VLM.
+    """A :class:`~recospec.ports.Detector` backed by a chat-completions VLM.
 
     ``spec`` holds the tasks it can be asked about (``observation.task`` picks one);
     ``interval_s`` is the spacing of the frames it is given, said in the prompt (the paper's
@@ -156,7 +157,7 @@ def make_detector(spec: ir.Spec, task: str | None = None, env: Any = None,
     """
     import os
 
-    from . import client as c
+    from recospec.vlm import client as c
 
     if task is not None and task not in spec.tasks:
         raise UsageError(f"expected a task of the spec ({', '.join(sorted(spec.tasks))}), "

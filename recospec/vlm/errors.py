@@ -8,7 +8,7 @@ that is down, slow or broken never stops the control loop.
 
 from __future__ import annotations
 
-from ..errors import RecoError
+from recospec.errors import RecoError
 
 
 class VLMError(RecoError):

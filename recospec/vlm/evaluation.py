@@ -13,9 +13,9 @@ from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from typing import Any
 
-from ..errors import UsageError
-from .confusion import ConfusionMatrix, Row, predicted_failure
-from .live import make_env, observe_failure, task_for
+from recospec.errors import UsageError
+from recospec.vlm.confusion import ConfusionMatrix, Row, predicted_failure
+from recospec.vlm.live import make_env, observe_failure, task_for
 
 
 @dataclass(frozen=True)

@@ -21,7 +21,7 @@ from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import Any
 
-from ..errors import UsageError
+from recospec.errors import UsageError
 
 DEFAULT_FRAMES = 5  # the paper's history length
 STEPS_PER_SECOND = 25  # the Fetch envs: 20 substeps of 2 ms per env step

@@ -13,14 +13,14 @@ from __future__ import annotations
 
 from typing import Any
 
-from ..detect import DetectorInput
-from ..errors import UsageError
-from .frames import DEFAULT_FRAMES, DEFAULT_INTERVAL, FrameHistory
+from recospec.ports import DetectorInput
+from recospec.errors import UsageError
+from recospec.vlm.frames import DEFAULT_FRAMES, DEFAULT_INTERVAL, FrameHistory
 
 
 def env_id(name: str) -> str:
     """An env id (``recospec/SodaCanDisposal-v0``) or a task name with a Fetch env, as an id."""
-    from ..fetch.registration import ENV_IDS, register_envs
+    from recospec.fetch.registration import ENV_IDS, register_envs
 
     register_envs()
     if name in ENV_IDS.values():
@@ -33,7 +33,7 @@ def env_id(name: str) -> str:
 
 def task_for(name: str) -> str:
     """The task of an env id or task name."""
-    from ..fetch.registration import ENV_IDS
+    from recospec.fetch.registration import ENV_IDS
 
     wanted = env_id(name)
     return next(task for task, i in ENV_IDS.items() if i == wanted)

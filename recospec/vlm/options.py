@@ -1,6 +1,6 @@
 """Command-line options shared by ``recospec detect`` and ``recospec detector-eval``.
 
-``--detector`` picks any :class:`~recospec.detect.Detector` factory, the convention of
+``--detector`` picks any :class:`~recospec.ports.Detector` factory, the convention of
 ``recospec evaluate``: a callable ``make(spec=, task=, env=, confusion=, seed=)``. ``vlm`` is
 :func:`recospec.vlm.detector.make_detector` (configured by the ``--base-url`` ... options
 below), ``sim`` the simulator-state detector ``recospec.fetch.detector:make_detector``, and
@@ -14,8 +14,8 @@ import argparse
 import importlib.util
 from typing import Any
 
-from ..errors import UsageError
-from .frames import DEFAULT_FRAMES, DEFAULT_INTERVAL, STEPS_PER_SECOND
+from recospec.errors import UsageError
+from recospec.vlm.frames import DEFAULT_FRAMES, DEFAULT_INTERVAL, STEPS_PER_SECOND
 
 DETECTORS = {
     "vlm": "recospec.vlm.detector:make_detector",
@@ -97,7 +97,7 @@ def detector_target(name: str) -> str:
 
 def build_detector(args, spec, task: str, env: Any = None):
     """The detector ``args`` ask for, for ``task`` of ``spec`` (``env``: a live env, if any)."""
-    from ..train.trainer import resolve
+    from recospec.train.trainer import resolve
 
     factory = resolve(detector_target(args.detector))
     kwargs: dict[str, Any] = {"spec": spec, "task": task, "env": env,
@@ -111,6 +111,6 @@ def build_detector(args, spec, task: str, env: Any = None):
 
 def load_spec_for(task: str, specs) -> Any:
     """The checked spec defining ``task`` (explicit ``--spec`` files first, then shipped)."""
-    from ..train.trainer import load_task_spec
+    from recospec.train.trainer import load_task_spec
 
     return load_task_spec(task, specs)

@@ -22,12 +22,12 @@ import json
 from collections.abc import Sequence
 from typing import TYPE_CHECKING, Any
 
-from ..descriptor_schema import task_output_schema
-from .frames import frame_offsets, image_part
+from recospec.descriptor.schema import task_output_schema
+from recospec.vlm.frames import frame_offsets, image_part
 
 if TYPE_CHECKING:  # pragma: no cover
-    from .. import ir
-    from ..rejection import Rejection
+    from recospec.lang import ir
+    from recospec.descriptor.rejection import Rejection
 
 SCHEMA_NAME_CHARS = 64  # OpenAI's limit on json_schema.name (^[a-zA-Z0-9_-]{1,64}$)
 
@@ -44,7 +44,7 @@ def _mask_vector(task: ir.TaskDecl, mask: ir.Mask | None) -> list[int] | None:
 
 
 def _expr(e: ir.Expr) -> str:
-    from ..fmt_expr import expr
+    from recospec.lang.fmt.expr import expr
 
     return expr(e)
 

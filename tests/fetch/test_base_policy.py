@@ -12,7 +12,7 @@ from recospec.fetch.base_policy import DEFAULT_RATES, ScriptedBasePolicy
 from recospec.fetch.controllers import GRIP_COMMAND, MAX_SPEED, PHASES
 from recospec.fetch.detector import SimStateDetector
 from recospec.fetch.failures import FAILURES
-from recospec.policy import BasePolicy
+from recospec.ports import BasePolicy
 
 TASKS = sorted(FAILURES)
 LATENT = {"sorting_vegetables": 50, "soda_can_disposal": 38, "toolbox_organization": 36}

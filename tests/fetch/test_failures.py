@@ -19,7 +19,7 @@ from fetch_geometry import (
 from recospec.errors import UsageError
 from recospec.fetch import layout as L
 from recospec.fetch.failures import FAILURES, UnknownFailureError
-from recospec.loader import load_spec, shipped_specs_dir
+from recospec.lang.loader import load_spec, shipped_specs_dir
 
 SEEDS = (0, 1)
 

@@ -17,15 +17,15 @@ import pytest
 
 import recospec
 import recospec.fetch
-from recospec.compiler import vocabulary
-from recospec.detect import DetectorInput
+from recospec.compiler.algorithm import vocabulary
+from recospec.ports import DetectorInput
 from recospec.fetch.detector import SimStateDetector
 from recospec.fetch.failures import FAILURES
 from recospec.fetch.recovery import ScriptedRecovery
 from recospec.fetch.spec import task_decl, task_spec
 from recospec.fetch.state import task_adapter
 from recospec.gym import RecoRewardWrapper
-from recospec.labels import normalize_label
+from recospec.lang.labels import normalize_label
 
 CASES = [(task, failure, seed) for task in sorted(FAILURES) for failure in FAILURES[task]
          for seed in (0, 1)]

@@ -15,7 +15,7 @@ from recospec.fetch.assets import fetch_assets_dir
 from recospec.fetch.entities import ENTITY_MAPS
 from recospec.fetch.scenes import SCENES
 from recospec.fetch.tasks import TASKS
-from recospec.loader import load_spec, shipped_specs_dir
+from recospec.lang.loader import load_spec, shipped_specs_dir
 
 REPO = Path(__file__).resolve().parents[2]
 OBJ = {"body": mujoco.mjtObj.mjOBJ_BODY, "site": mujoco.mjtObj.mjOBJ_SITE,

@@ -181,8 +181,8 @@ def test_usage_errors(fetch_make, compile_fetch):
 
 RENDER_SCRIPT = """
 import numpy as np, gymnasium as gym, gymnasium_robotics
-from recospec.compiler import compile_descriptor
-from recospec.loader import load_spec
+from recospec.reward.settle import compile_descriptor
+from recospec.lang.loader import load_spec
 from recospec.gym import RecoRewardWrapper, fetch_mujoco_adapter
 gym.register_envs(gymnasium_robotics)
 spec = load_spec({spec!r})

@@ -6,7 +6,7 @@ from train_helpers import HoverPolicy
 
 import recospec
 from recospec.errors import UsageError
-from recospec.metrics import TaskMetrics
+from recospec.reward.metrics import TaskMetrics
 from recospec.train.descriptors import canonical_descriptor, compile_reward
 from recospec.train.env import ResidualRecoveryEnv
 from recospec.train.residual import ResidualScales

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 from vlm_helpers import TASK
 
-from recospec.specindex import spec_for
+from recospec.lang.specindex import spec_for
 
 
 @pytest.fixture(scope="session")

@@ -83,7 +83,7 @@ def test_png_is_written(tmp_path):
 
 
 def test_predicted_failure_normalizes_aliases():
-    from recospec.specindex import spec_for
+    from recospec.lang.specindex import spec_for
 
     task = spec_for("soda_can_disposal").tasks["soda_can_disposal"]
     assert predicted_failure(task, {"failure": "Fallen can"}) == "fallen_can_on_table"

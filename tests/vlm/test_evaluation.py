@@ -8,7 +8,7 @@ import pytest
 pytest.importorskip("mujoco")
 
 from recospec.errors import UsageError
-from recospec.specindex import spec_for
+from recospec.lang.specindex import spec_for
 from recospec.vlm.confusion import NONE
 from recospec.vlm.evaluation import evaluate
 from recospec.vlm.live import env_id, make_env, observe_failure, task_for

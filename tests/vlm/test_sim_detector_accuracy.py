@@ -17,7 +17,7 @@ import pytest
 pytest.importorskip("mujoco")
 detector_module = pytest.importorskip("recospec.fetch.detector")
 
-from recospec.specindex import spec_for
+from recospec.lang.specindex import spec_for
 from recospec.vlm.confusion import ConfusionMatrix, predicted_failure
 from recospec.vlm.live import make_env, observe_failure
 

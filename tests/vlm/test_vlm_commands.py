@@ -12,7 +12,7 @@ from vlm_helpers import MODEL, TASK, VALID
 from vlm_server import ScriptedServer, closed_port, reply
 
 from recospec.cli import main
-from recospec.descriptor_schema import task_output_schema
+from recospec.descriptor.schema import task_output_schema
 from recospec.vlm.frames import encode_png
 
 SIM_MISSING = importlib.util.find_spec("recospec.fetch.detector") is None
@@ -150,7 +150,7 @@ def test_the_vlm_modules_import_no_simulator_or_trainer():
 
     code = ("import sys, recospec.vlm, recospec.vlm.detector, recospec.vlm.client, "
             "recospec.vlm.prompt, recospec.vlm.confusion, recospec.vlm.options, "
-            "recospec.commands.detect, recospec.commands.detector_eval; "
+            "recospec.cli.commands.detect, recospec.cli.commands.detector_eval; "
             "print(sorted(m for m in ('torch', 'mujoco', 'gymnasium', 'stable_baselines3', "
             "'matplotlib', 'PIL') if m in sys.modules))")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)

@@ -15,8 +15,8 @@ import pytest
 from vlm_helpers import MODEL, TASK, VALID, detector_for
 from vlm_server import ScriptedServer, closed_port, raw, reply, slow, status
 
-from recospec.descriptor_schema import task_output_schema
-from recospec.detect import Detector, DetectorInput
+from recospec.descriptor.schema import task_output_schema
+from recospec.ports import Detector, DetectorInput
 
 
 def observe(frames, state=None) -> DetectorInput:

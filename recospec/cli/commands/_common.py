@@ -1,0 +1,227 @@
+"""What ``check``, ``explain`` and ``eval`` share: finding specs, reading inputs, printing.
+
+Imported only when one of those commands runs; it loads the core (lark, pydantic, numpy) but
+never the simulator or the trainer. Errors are raised, never printed here: ``recospec.cli.main``
+prints the one line and picks the exit code.
+"""
+
+from __future__ import annotations
+
+import json
+import sys
+from collections.abc import Iterator
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from recospec.compiler.algorithm import CheckResult, check
+from recospec.descriptor.reading import read_descriptor_lines
+from recospec.descriptor.rejection import Reason, Rejection
+from recospec.errors import RecoError, SpecError, UsageError
+from recospec.lang.specindex import SpecIndex
+from recospec.reward.compiled import CompiledReward
+from recospec.reward.settle import settle
+
+MAX_INPUT_BYTES = 64 * 1024 * 1024  # a JSON Lines file may hold many descriptors
+
+
+def load_json_file(path: str, what: str) -> Any:
+    """A small JSON input (trigger state, ...); raises RecoError with a clear message."""
+    try:
+        data = sys.stdin.buffer.read() if path == "-" else Path(path).read_bytes()
+    except OSError as exc:
+        raise RecoError(f"expected a readable {what} file, found {exc.strerror or exc}: {path}") from None
+    try:
+        return json.loads(data.decode("utf-8"))
+    except (UnicodeDecodeError, ValueError) as exc:
+        raise RecoError(f"expected {what} as JSON in {path}, found invalid JSON ({exc})") from None
+
+
+@dataclass
+class Outcome:
+    result: CheckResult
+    spec: Any = None
+    reward: CompiledReward | None = None  # settled on the trigger state, when one was given
+
+    @property
+    def accepted(self) -> bool:
+        return self.result.accepted
+
+
+@dataclass
+class Session:
+    """One command's descriptor inputs, the specs they are checked against, and the printing.
+
+    Bad usage and broken specs raise our errors (the entry point prints them, exit 2); a
+    rejected descriptor is an outcome, reported and counted (exit 1 is the command's choice).
+    """
+
+    index: SpecIndex
+    variant: str = "M4"
+    gamma: float = 0.99
+    trigger: Any = None
+    json_out: bool = False
+    counts: dict = field(default_factory=lambda: {"accepted": 0, "rejected": 0})
+    _console: Any = None
+
+    @classmethod
+    def from_args(cls, args) -> Session:
+        for path in args.spec:
+            if not Path(path).is_file():
+                raise UsageError(f"expected a spec file, found no file {path!r}")
+        for d in args.search_path:
+            if not Path(d).is_dir():
+                raise UsageError(f"expected a search-path directory, found none at {d!r}")
+        session = cls(
+            SpecIndex(specs=args.spec, search_path=args.search_path),
+            variant=args.variant,
+            gamma=args.gamma,
+            json_out=getattr(args, "json", False),
+        )
+        if getattr(args, "trigger", None):
+            try:
+                session.trigger = load_json_file(args.trigger, "trigger state")
+            except RecoError as exc:
+                raise UsageError(str(exc)) from None
+        return session
+
+    # ---- inputs ---------------------------------------------------------------------------
+
+    def iter_inputs(self, paths: list[str]) -> Iterator[tuple[str, int | None, Any]]:
+        """(source, line, record) for every descriptor in every input, in order."""
+        for path in paths:
+            try:
+                if path == "-":
+                    data = sys.stdin.buffer.read(MAX_INPUT_BYTES + 1)
+                else:
+                    p = Path(path)
+                    if not p.is_file():
+                        raise UsageError(f"expected a descriptor file, found no file {path!r}")
+                    with p.open("rb") as fh:
+                        data = fh.read(MAX_INPUT_BYTES + 1)
+            except OSError as exc:
+                raise UsageError(
+                    f"expected a readable file, found {exc.strerror or exc}: {path}") from None
+            if len(data) > MAX_INPUT_BYTES:
+                yield path, None, _oversized()
+                continue
+            for record in read_descriptor_lines(data):
+                yield path, record.line, record
+
+    def one(self, path: str) -> tuple[str, int | None, Outcome]:
+        """The one descriptor in ``path``, checked (and settled on the trigger, if given)."""
+        records = list(self.iter_inputs([path]))
+        if len(records) != 1:
+            raise UsageError(f"expected one descriptor, found {len(records)}; use "
+                             "`recospec check` for many")
+        source, line, record = records[0]
+        return source, line, self.check(record)
+
+    # ---- checking -------------------------------------------------------------------------
+
+    def check(self, record) -> Outcome:
+        """Check one record; a spec that does not load raises :class:`SpecError`."""
+        if record.descriptor is None:
+            return self._check_broken(record)
+        desc = record.descriptor
+        _, loaded = self.index.for_task(desc.task)
+        if loaded is None:
+            return Outcome(CheckResult(None, self._unknown_task(desc), desc))
+        if not loaded.ok:
+            raise _spec_error(loaded)
+        spec = loaded.spec
+        result = check(spec, desc, variant=self.variant, gamma=self.gamma)
+        if self.trigger is None:
+            return Outcome(result, spec)
+        # a trigger state that lacks what the filters read is a StateError: the entry point's
+        result, reward = settle(spec, result, self.trigger)
+        return Outcome(result, spec, reward)
+
+    def _check_broken(self, record) -> Outcome:
+        """A descriptor with schema errors: still report what else is wrong with it."""
+        rejection = Rejection(reasons=tuple(record.reasons))
+        if record.raw is None or not all(r.code == "schema" for r in record.reasons):
+            return Outcome(CheckResult(None, rejection))
+        from recospec.descriptor.reading import read_partial
+
+        _, _, valid = read_partial(record.raw)
+        _, loaded = self.index.for_task(valid.get("task"))
+        if loaded is None or not loaded.ok:
+            return Outcome(CheckResult(None, rejection))
+        return Outcome(check(loaded.spec, record.raw, variant=self.variant, gamma=self.gamma),
+                       loaded.spec)
+
+    def _unknown_task(self, desc) -> Rejection:
+        known = self.index.tasks()
+        if desc.task is None:
+            reason = Reason(
+                code="unknown_task", field="$.task", value=None,
+                message=f"expected a task name (known tasks: {', '.join(known) or 'none'}), found none",
+                hint="add \"task\" to the descriptor, or pass the one spec with --spec",
+            )
+        else:
+            reason = Reason(
+                code="unknown_task", field="$.task", value=desc.task,
+                message=f"expected a known task ({', '.join(known) or 'none'}), found {desc.task!r}",
+                hint="pass the spec that defines it with --spec or --search-path",
+            )
+        return Rejection(reasons=(reason,))
+
+    # ---- output ---------------------------------------------------------------------------
+
+    @property
+    def console(self):
+        if self._console is None:
+            from rich.console import Console
+
+            self._console = Console(highlight=False, soft_wrap=True)
+        return self._console
+
+    def report(self, source: str, line: int | None, outcome: Outcome, *, quiet: bool = False,
+               full: bool = False) -> None:
+        where = source if line is None else f"{source}:{line}"
+        result = outcome.result
+        self.counts["accepted" if result.accepted else "rejected"] += 1
+        if self.json_out:
+            obj = {"source": source, "line": line, **result.to_json()}
+            sys.stdout.write(json.dumps(obj) + "\n")
+            return
+        from rich.markup import escape
+
+        from recospec.compiler.trace import accepted_lines, rejected_lines
+
+        if result.accepted:
+            self.console.print(f"[bold green]accepted[/] {escape(where)}")
+            if not quiet:
+                for text in accepted_lines(result, full=full, spec=outcome.spec):
+                    self.console.print("  " + escape(text))
+        else:
+            n = len(result.rejection.reasons)
+            self.console.print(f"[bold red]rejected[/] {escape(where)} ({n} reason{'s' if n != 1 else ''})")
+            if not quiet:
+                for text in rejected_lines(result):
+                    self.console.print("  " + escape(text))
+
+    def finish(self) -> None:
+        if self.json_out:
+            return
+        a, r = self.counts["accepted"], self.counts["rejected"]
+        if a + r > 1:
+            self.console.print(f"{a} accepted, {r} rejected")
+
+
+def _spec_error(loaded) -> SpecError:
+    """The spec a descriptor needs does not load: its errors (or, with none, every warning)."""
+    from recospec.lang.diagnostics import has_errors
+
+    shown = [d for d in loaded.diagnostics if d.level == "error" or not has_errors(loaded.diagnostics)]
+    return SpecError(shown, loaded.sources)
+
+
+def _oversized():
+    from recospec.descriptor.reading import DescriptorRecord
+
+    reason = Reason(code="too_large", field="$", value=None,
+                    message=f"expected an input of at most {MAX_INPUT_BYTES} bytes, found more",
+                    hint="split the file")
+    return DescriptorRecord(None, None, [reason])

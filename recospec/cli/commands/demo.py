@@ -1,0 +1,49 @@
+"""``recospec demo``: a failure state, detected, compiled and recovered in the Fetch simulator.
+
+Resets a task env into a failure (``--failure``, default the task's first), lets the
+simulator-state detector write a descriptor, compiles it against the task's shipped spec, runs
+the scripted recovery (``--policy base``: the frozen base policy alone) for ``--steps`` steps
+under the compiled M4 reward, and writes ``frames.png`` (a strip of offscreen frames),
+``trace.txt`` / ``trace.json`` (the compile trace) and ``rewards.csv`` into ``--out``. Needs the
+simulation extra (mujoco, gymnasium-robotics) and, for frames without a display, OSMesa
+(``MUJOCO_GL=osmesa``, set by default). Exit codes: 0 written, 1 the descriptor was rejected or
+no failure was seen, 2 usage.
+"""
+
+from __future__ import annotations
+
+import argparse
+
+TASKS = ("sorting_vegetables", "soda_can_disposal", "toolbox_organization")
+
+
+def register(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--task", default="soda_can_disposal", choices=TASKS,
+                        help="the task (default soda_can_disposal)")
+    parser.add_argument("--failure", help="the failure to reset into (default: the task's first)")
+    parser.add_argument("--seed", type=int, default=0, help="reset seed (default 0)")
+    parser.add_argument("--out", default="recospec-demo", metavar="DIR",
+                        help="output folder (default ./recospec-demo)")
+    parser.add_argument("--steps", type=int, default=120, help="env steps to run (default 120)")
+    parser.add_argument("--policy", default="recovery", choices=["recovery", "base"],
+                        help="the scripted recovery (default) or the base policy alone")
+    parser.add_argument("--frames", type=int, default=8, help="frames in the strip (default 8)")
+
+
+def run(args: argparse.Namespace) -> int:
+    from recospec.fetch.demo import run_demo
+
+    result = run_demo(args.task, args.failure, seed=args.seed, out=args.out,
+                      steps=args.steps, policy=args.policy, frames=args.frames)
+    for name, path in result.files.items():
+        print(f"wrote {name:10s} {path}")
+    if not result.accepted:
+        print(f"the descriptor was not accepted (or no failure was seen); see {result.out}")
+        return 1
+    print(f"{args.policy}: {result.steps} steps, Q-score {result.qscore_start:g} -> "
+          f"{result.qscore_end:g}, success {result.success}, "
+          f"summed reward {result.total_reward:+.3f}")
+    if result.solved_at is not None:
+        print(f"solved at step {result.solved_at} (the Q-score rose), reward summed to there "
+              f"{result.reward_to_solve:+.3f}")
+    return 0

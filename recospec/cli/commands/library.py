@@ -1,0 +1,121 @@
+"""``recospec library ls / show``: what the policy library on disk holds.
+
+``recospec library ls [--library DIR]`` lists every trained entry (task, failure, variant,
+seed, learner, steps, evaluation) and unfinished runs; ``recospec library show TASK FAILURE
+VARIANT SEED`` prints an entry's ``meta.json``; ``recospec library curves --task T --out DIR``
+writes the training curves of a task's entries (success, Q-score gain, Q-score per rollout,
+averaged over seeds: CSV, Markdown of the last fifth, PNG; recospec/train/curves.py). Exit 0,
+1 when the entry (or any entry of the task) does not exist.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+
+from recospec.errors import NotFoundError, UsageError
+
+
+def register(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("action", choices=["ls", "show", "curves"])
+    parser.add_argument("key", nargs="*", metavar="TASK FAILURE VARIANT SEED",
+                        help="for show: the entry's index")
+    parser.add_argument("--library", default="library", metavar="DIR")
+    parser.add_argument("--json", action="store_true", help="print JSON")
+    parser.add_argument("--task", help="for curves: the task whose entries to read")
+    parser.add_argument("--out", default=".", metavar="DIR", help="for curves: output folder")
+    parser.add_argument("--name", help="for curves: output file stem (default: TASK_curves)")
+    parser.add_argument("--bin", type=int, default=8192, metavar="STEPS",
+                        help="for curves: env steps per point (default 8192)")
+
+
+def run(args: argparse.Namespace) -> int:
+    from recospec.train.config import EntryKey
+    from recospec.train.library import LibraryError, PolicyLibrary
+
+    library = PolicyLibrary(args.library)
+    if args.action == "ls":
+        return _ls(library, args.json)
+    if args.action == "curves":
+        return _curves(library, args)
+    if len(args.key) != 4 or not args.key[3].lstrip("-").isdigit():
+        raise UsageError("expected show TASK FAILURE VARIANT SEED")
+    task, failure, variant, seed = args.key
+    try:
+        entry = library.get(EntryKey(task, failure, variant, int(seed)))
+    except LibraryError as exc:
+        raise NotFoundError(str(exc)) from None
+    print(json.dumps(entry.meta, indent=2, sort_keys=True))
+    return 0
+
+
+def _ls(library, as_json: bool) -> int:
+    entries = list(library.entries())
+    pending = library.in_progress()
+    if as_json:
+        print(json.dumps({"entries": [e.meta for e in entries],
+                          "in_progress": [str(p) for p in pending],
+                          "running": [str(p) for p in library.running()],
+                          "unreadable": [{"path": str(p), "error": why}
+                                         for p, why in library.unreadable()]},
+                         indent=2, sort_keys=True))
+        return 0
+    from rich.console import Console
+    from rich.table import Table
+
+    table = Table(title=f"policy library {library.root}")
+    for col in ("task", "failure", "variant", "seed", "learner", "steps", "evaluation"):
+        table.add_column(col)
+    for e in entries:
+        evals = ", ".join(f"{n}: {r.get('success_rate', 0):.2f}/{r.get('qscore', 0):.2f}"
+                          for n, r in sorted(e.meta.get("evaluation", {}).items()))
+        table.add_row(e.key.task, e.key.failure, e.key.variant, str(e.key.seed), e.learner,
+                      str(e.steps), evals or "-")
+    console = Console()
+    console.print(table)
+    running = set(library.running())
+    for p in pending:
+        if p in running:
+            console.print(f"training now: {p}")
+        else:
+            console.print(f"unfinished (resume with --resume): {p}")
+    broken = library.unreadable()
+    for _, why in broken:
+        console.print(f"unreadable: {why}", markup=False)
+    if not entries and not pending and not broken:
+        console.print("no entries")
+    return 0
+
+
+def _curves(library, args: argparse.Namespace) -> int:
+    from pathlib import Path
+
+    from recospec.train import curves
+
+    if not args.task:
+        raise UsageError("expected curves --task TASK")
+    try:
+        points, missing = curves.collect(library, args.task, bin_steps=args.bin)
+    except UsageError as exc:
+        raise NotFoundError(str(exc)) from None
+    for label in missing:
+        print(f"recospec: note: {label} has no training logs (trained with --no-tensorboard?)",
+              file=sys.stderr)
+    if not points:
+        raise NotFoundError(f"expected training logs for task '{args.task}', found none")
+    out = Path(args.out)
+    if out.exists() and not out.is_dir():
+        raise UsageError(f"expected --out to be a folder, found the file {out}")
+    stem = args.name or f"{args.task}_curves"
+    finals = curves.final_means(points)
+    curves.write_csv(points, out / f"{stem}.csv")
+    table = curves.markdown(finals)
+    (out / f"{stem}.md").write_text(
+        f"Training curves of {args.task}: mean ± sd across seeds over the last fifth of "
+        f"training (bins of {args.bin} env steps)\n\n" + table, encoding="utf-8")
+    curves.plot(points, out / f"{stem}.png", title=f"{args.task}: training episodes")
+    print(table, end="")
+    print(f"wrote {out / (stem + '.csv')}, {out / (stem + '.md')}, {out / (stem + '.png')}")
+    return 0
+

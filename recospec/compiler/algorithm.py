@@ -1,0 +1,653 @@
+"""Algorithm 1 made precise: a descriptor and a task's IR -> a reward plan, or a rejection.
+
+The compiler is deterministic and conservative (design.md section 3): it never guesses beyond
+declared aliases, never synthesizes a fallback reward, and collects every reason it can find
+before it rejects. Its output, a :class:`Plan`, is data: the normalized labels, the resolved
+pool, the role assignment, and per selected component its binding and gate. ``recospec.reward``
+turns a plan into an executable :class:`~recospec.reward.CompiledReward`.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from typing import Any, Literal
+
+from recospec.lang import ir
+from recospec.descriptor.reading import Descriptor, read_partial
+from recospec.errors import UsageError
+from recospec.lang.labels import normalize_label
+from recospec.lang.memo import by_identity
+from recospec.descriptor.rejection import Reason, Rejection
+from recospec.compiler.roles import RoleResult, RoleSolver
+from recospec.engine.runtime import Binder
+
+Variant = Literal["M2", "M3", "M4", "potential"]
+VARIANTS: tuple[str, ...] = ("M2", "M3", "M4", "potential")
+
+
+@dataclass(frozen=True)
+class TermPlan:
+    """One selected component: the mask index, its bound arguments, and its gate."""
+
+    component: str
+    index: int
+    args: tuple[str, ...]  # role names (failure binding) or entity names (task binding)
+    from_roles: bool
+    gate: ir.Expr | None = None
+    gate_stage_rule: str | None = None  # "grasp, transport" or "*" - which rule matched
+    key: str | None = None  # "place[can_1,trash_can]" when a component has several terms
+
+    @property
+    def name(self) -> str:
+        """The term's name in reward outputs and logs: the component, unless it repeats."""
+        return self.key or self.component
+
+    def to_json(self, roles: Mapping[str, RoleResult]) -> dict:
+        return {
+            "component": self.component,
+            "name": self.name,
+            "index": self.index,
+            "args": list(self.args),
+            "entities": [entity_of(a, roles, self.from_roles) for a in self.args],
+            "gate": _expr_text(self.gate) if self.gate is not None else None,
+            "gate_rule": self.gate_stage_rule,
+        }
+
+
+@dataclass(frozen=True)
+class Plan:
+    """Everything the compiler decided; enough to build the reward and print the trace."""
+
+    task: str
+    failure: str
+    stage: str
+    variant: str
+    gamma: float
+    mask: tuple[int, ...]
+    components: tuple[str, ...]
+    labels: dict[str, tuple[str, ...]]
+    pool: tuple[str, ...]
+    roles: dict[str, RoleResult]
+    terms: tuple[TermPlan, ...]
+    regularization: dict[str, float]
+    confidence: float
+    notes: tuple[str, ...] = ()
+    fingerprint: str = ""
+
+    @property
+    def deferred(self) -> tuple[str, ...]:
+        return tuple(n for n, r in self.roles.items() if r.status == "deferred")
+
+    def to_json(self) -> dict:
+        return {
+            "task": self.task,
+            "failure": self.failure,
+            "stage": self.stage,
+            "variant": self.variant,
+            "confidence": self.confidence,
+            "mask": list(self.mask),
+            "components": list(self.components),
+            "labels": {k: list(v) for k, v in self.labels.items()},
+            "pool": list(self.pool),
+            "roles": {n: r.to_json() for n, r in self.roles.items()},
+            "terms": [t.to_json(self.roles) for t in self.terms],
+            "regularization": dict(self.regularization),
+            "notes": list(self.notes),
+            "formula": formula(self),
+            "fingerprint": self.fingerprint,
+        }
+
+
+@dataclass(frozen=True)
+class CheckResult:
+    """The outcome of checking one descriptor: accepted with a plan, or rejected."""
+
+    plan: Plan | None
+    rejection: Rejection | None
+    descriptor: Descriptor | None = None
+    bindings: tuple[dict, ...] | None = None  # the roles a given trigger state settles
+
+    @property
+    def accepted(self) -> bool:
+        return self.plan is not None
+
+    def to_json(self) -> dict:
+        out: dict[str, Any] = {"accepted": self.accepted}
+        if self.plan is not None:
+            out["plan"] = self.plan.to_json()
+        if self.bindings is not None:
+            out["bindings"] = [dict(b) for b in self.bindings]
+        if self.rejection is not None:
+            out["task"] = self.rejection.task
+            out["reasons"] = [r.model_dump(mode="json") for r in self.rejection.reasons]
+        return out
+
+
+def entity_of(arg: str, roles: Mapping[str, RoleResult], from_roles: bool) -> str | list[str]:
+    if not from_roles:
+        return arg
+    r = roles.get(arg)
+    if r is None:
+        return arg
+    return r.value if r.value is not None else list(r.candidates)
+
+
+def _expr_text(expr: ir.Expr) -> str:
+    from recospec.lang.fmt.expr import expr as format_expr
+
+    return format_expr(expr)
+
+
+# ---- the vocabulary of a task (cached per spec) -----------------------------------------------
+
+
+@dataclass
+class Vocabulary:
+    failures: dict[str, str] = field(default_factory=dict)  # normalized label -> failure name
+    stages: dict[str, str] = field(default_factory=dict)
+    entities: dict[str, tuple[str, ...]] = field(default_factory=dict)  # label -> entities
+    names: dict[str, tuple[str, ...]] = field(default_factory=dict)  # exact name -> entities
+    order: dict[str, int] = field(default_factory=dict)
+
+
+def _add(table: dict, label: str, value) -> None:
+    key = normalize_label(label)
+    if key and key not in table:
+        table[key] = value
+
+
+def build_vocabulary(task: ir.TaskDecl) -> Vocabulary:
+    v = Vocabulary()
+    for f in task.failures:
+        _add(v.failures, f.name, f.name)
+    for f in task.failures:
+        for a in f.aliases:
+            _add(v.failures, a, f.name)
+    for s in task.stages:
+        _add(v.stages, s.name, s.name)
+    for s in task.stages:
+        for a in s.aliases:
+            _add(v.stages, a, s.name)
+    labels: dict[str, list[str]] = {}
+
+    def add_entities(label: str, entities: tuple[str, ...]):
+        key = normalize_label(label)
+        if not key:
+            return
+        bucket = labels.setdefault(key, [])
+        bucket.extend(e for e in entities if e not in bucket)
+
+    for e in task.entities:
+        v.names[e.name] = (e.name,)
+        add_entities(e.name, (e.name,))
+        for a in e.aliases:
+            add_entities(a, (e.name,))
+    for c in task.classes:
+        v.names[c.name] = c.instances
+        add_entities(c.name, c.instances)
+        for a in c.aliases:
+            add_entities(a, c.instances)
+        for inst in c.instances:
+            v.names[inst] = (inst,)
+            add_entities(inst, (inst,))
+    v.entities = {k: tuple(vs) for k, vs in labels.items()}
+    # the pool's canonical order: declaration order in the source (classes expand in place)
+    v.order = {name: i for i, name in enumerate(_declaration_order(task))}
+    return v
+
+
+def _declaration_order(task: ir.TaskDecl) -> list[str]:
+    items: list[tuple[int, int, list[str]]] = []
+    for e in task.entities:
+        items.append((e.span.line if e.span else 0, e.span.column if e.span else 0, [e.name]))
+    for c in task.classes:
+        items.append((c.span.line if c.span else 0, c.span.column if c.span else 0, list(c.instances)))
+    items.sort(key=lambda t: (t[0], t[1]))
+    return [name for _, _, names in items for name in names]
+
+
+@by_identity(maxsize=256)
+def vocabulary(task: ir.TaskDecl) -> Vocabulary:
+    return build_vocabulary(task)
+
+
+# ---- Algorithm 1 ------------------------------------------------------------------------------
+
+
+def check(
+    spec: ir.Spec,
+    descriptor: Descriptor | Mapping[str, Any] | str | bytes,
+    *,
+    variant: str = "M4",
+    gamma: float = 0.99,
+) -> CheckResult:
+    """Validate and ground a descriptor statically; never raises on bad descriptor input.
+
+    Roles whose filters read the simulator state stay deferred here: settling them on a trigger
+    state is the reward's business (:func:`recospec.reward.settle.settle`).
+    """
+    if variant not in VARIANTS:
+        raise UsageError(f"expected a variant in {', '.join(VARIANTS)}, found {variant!r}")
+    if isinstance(descriptor, Descriptor):
+        desc, reasons, valid = descriptor, [], {}
+    else:
+        desc, reasons, valid = read_partial(descriptor)
+    if desc is None:
+        if valid and all(r.code == "schema" for r in reasons):
+            # go on with the fields that are fine, so every reason is reported at once
+            partial = _Compilation(spec, _Partial(**valid), variant, gamma)
+            partial.reasons = list(reasons)
+            return partial.run()
+        return CheckResult(None, Rejection(reasons=tuple(reasons)))
+    return _Compilation(spec, desc, variant, gamma).run()
+
+
+@dataclass(frozen=True)
+class _Partial:
+    """The valid fields of a descriptor with schema errors elsewhere (never accepted)."""
+
+    task: str | None = None
+    failure: str | None = None
+    stage: str | None = None
+    entities: tuple[str, ...] | None = None
+    confidence: float | None = None
+    reward_mask: tuple | None = None
+
+
+class _Compilation:
+    def __init__(self, spec: ir.Spec, desc: Descriptor, variant: str, gamma: float):
+        self.spec = spec
+        self.desc = desc
+        self.variant = variant
+        self.gamma = float(gamma)
+        self.reasons: list[Reason] = []
+        self.notes: list[str] = []
+
+    def reject(self, code: str, field: str, value: Any, message: str, hint: str | None = None):
+        self.reasons.append(Reason(code=code, field=field, value=value, message=message, hint=hint))
+
+    def run(self) -> CheckResult:
+        task = self.find_task()
+        if task is None:
+            desc = self.desc if isinstance(self.desc, Descriptor) else None
+            return CheckResult(None, Rejection(reasons=tuple(self.reasons)), desc)
+        vocab = vocabulary(task)
+        d = self.desc
+        failure = self.find_failure(task, vocab) if d.failure is not None else None
+        stage = self.find_stage(task, vocab, failure) if d.stage is not None else None
+        if d.confidence is not None:
+            self.check_confidence(task)
+        mask = self.check_mask(task) if d.reward_mask is not None else None
+        labels, pool = self.resolve_entities(task, vocab) if d.entities is not None else ({}, ())
+        terms: tuple[TermPlan, ...] = ()
+        roles: dict[str, RoleResult] = {}
+        complete = isinstance(d, Descriptor)
+        if failure is not None and stage is not None and mask is not None and (
+            complete or d.entities is not None
+        ):
+            roles, terms = self.bind_terms(task, failure, stage, mask, pool, labels, vocab)
+        if self.reasons or not complete:
+            desc = self.desc if complete else None
+            return CheckResult(None, Rejection(reasons=tuple(self.reasons), task=task.name), desc)
+        plan = Plan(
+            task=task.name,
+            failure=failure.name,
+            stage=stage,
+            variant=self.variant,
+            gamma=self.gamma,
+            mask=mask,
+            components=task.component_names,
+            labels=labels,
+            pool=pool,
+            roles=roles,
+            terms=terms,
+            regularization={r.name: r.value for r in task.regularization},
+            confidence=self.desc.confidence,
+            notes=tuple(self.notes),
+        )
+        plan = _with_fingerprint(self.spec, plan)
+        return CheckResult(plan, None, self.desc)
+
+    # step 0: the task
+    def find_task(self) -> ir.TaskDecl | None:
+        tasks = self.spec.tasks
+        name = self.desc.task
+        if name is None:
+            if len(tasks) == 1:
+                return next(iter(tasks.values()))
+            self.reject(
+                "unknown_task", "$.task", None,
+                f"expected a task name (the spec holds {len(tasks)} tasks: "
+                f"{', '.join(tasks) or 'none'}), found none",
+                "add \"task\" to the descriptor",
+            )
+            return None
+        by_norm = {normalize_label(t): t for t in tasks}
+        found = by_norm.get(normalize_label(name))
+        if found is None:
+            self.reject(
+                "unknown_task", "$.task", name,
+                f"expected one of the spec's tasks ({', '.join(tasks) or 'none'}), found {name!r}",
+                "pass the spec that defines this task with --spec",
+            )
+            return None
+        return tasks[found]
+
+    # steps 2-3: labels, catalog, stage
+    def find_failure(self, task: ir.TaskDecl, vocab: Vocabulary) -> ir.FailureDecl | None:
+        label = self.desc.failure
+        name = vocab.failures.get(normalize_label(label))
+        if name is None:
+            self.reject(
+                "unknown_failure", "$.failure", label,
+                f"expected a failure of task '{task.name}' "
+                f"({', '.join(f.name for f in task.failures)}), found {label!r}",
+                "use a category of the task's failure catalog or one of its aliases",
+            )
+            return None
+        return task.failure(name)
+
+    def find_stage(self, task: ir.TaskDecl, vocab: Vocabulary, failure: ir.FailureDecl | None):
+        label = self.desc.stage
+        name = vocab.stages.get(normalize_label(label))
+        if name is None:
+            self.reject(
+                "unknown_stage", "$.stage", label,
+                f"expected a stage of task '{task.name}' "
+                f"({', '.join(s.name for s in task.stages)}), found {label!r}",
+                "use a stage of the task's vocabulary or one of its aliases",
+            )
+            return None
+        if failure is not None and failure.stages:
+            allowed = [s.name for s in failure.stages]
+            if name not in allowed:
+                self.reject(
+                    "unknown_stage", "$.stage", label,
+                    f"expected a stage allowed for failure '{failure.name}' "
+                    f"({', '.join(allowed)}), found '{name}'",
+                    "this failure cannot be in that stage; check the category or the stage",
+                )
+                return None
+        return name
+
+    def check_confidence(self, task: ir.TaskDecl) -> None:
+        threshold = task.min_confidence if task.min_confidence is not None else 0.0
+        rho = self.desc.confidence
+        if rho < threshold:
+            self.reject(
+                "low_confidence", "$.confidence", rho,
+                f"expected a confidence of at least {threshold:g}, found {rho:g}",
+                "the detector is unsure; the base policy keeps acting",
+            )
+
+    def check_mask(self, task: ir.TaskDecl) -> tuple[int, ...] | None:
+        raw = self.desc.reward_mask
+        k = len(task.components)
+        ok = True
+        if len(raw) != k:
+            self.reject(
+                "mask_length", "$.reward_mask", list(raw),
+                f"expected {k} entries ({', '.join(task.component_names)}), found {len(raw)}",
+                "one 0/1 entry per component, in the task's component order",
+            )
+            ok = False
+        values = []
+        for i, v in enumerate(raw):
+            if isinstance(v, bool) or v == 0 or v == 1:
+                values.append(int(v))
+            else:
+                self.reject(
+                    "mask_not_binary", f"$.reward_mask[{i}]", v,
+                    f"expected 0 or 1, found {v!r}",
+                    "the mask selects components; it does not weight them",
+                )
+                ok = False
+        return tuple(values) if ok else None
+
+    # step 4: entities
+    def resolve_entities(self, task: ir.TaskDecl, vocab: Vocabulary):
+        labels: dict[str, tuple[str, ...]] = {}
+        pool: set[str] = set()
+        for i, label in enumerate(self.desc.entities):
+            found = vocab.entities.get(normalize_label(label))
+            if not found:
+                self.reject(
+                    "unresolved_entity", f"$.entities[{i}]", label,
+                    f"expected an entity of task '{task.name}', found {label!r}",
+                    _closest_hint(label, vocab),
+                )
+                continue
+            labels[label] = found
+            pool.update(found)
+        ordered = tuple(sorted(pool, key=lambda e: vocab.order.get(e, 1 << 30)))
+        return labels, ordered
+
+    # steps 5-7: roles, bindings, gates
+    def bind_terms(self, task, failure, stage, mask, pool, labels, vocab):
+        task_mask = task.mask.vector if task.mask is not None else None
+        if self.variant == "M2":
+            if task_mask is None:
+                self.reject(
+                    "empty_reward", "$", None,
+                    f"expected a task-level mask for variant M2 in task '{task.name}', found none",
+                    "declare `mask ...` in the task",
+                )
+                return {}, ()
+            selection = task_mask
+        else:
+            selection = mask
+            declared = failure.mask.vector if failure.mask is not None else None
+            if declared is not None and tuple(declared) != tuple(mask):
+                self.notes.append(
+                    f"the descriptor's mask {list(mask)} differs from the mask failure "
+                    f"'{failure.name}' declares {list(declared)}; the descriptor's is used"
+                )
+        wanted: list[tuple[int, str, ir.BindDecl | None]] = []
+        task_terms: list[TermPlan] = []
+        for index, (comp, m) in enumerate(zip(task.component_names, selection)):
+            if not m:
+                continue
+            if self.variant == "M2" and task.binds_for(comp):
+                task_terms += task_level_terms(task, comp, index)
+                continue
+            wanted.append((index, comp, failure.bind_for(comp)))
+        binder = Binder(self.spec, task)
+        solver = RoleSolver(binder, failure, pool, {**vocab.names})
+        needed = [a.name for _, _, b in wanted if b is not None for a in b.args]
+        assignment = solver.solve(needed)  # static: the trigger state is the reward's business
+        roles = assignment.roles
+        if assignment.truncated:
+            self.notes.append(f"role enumeration stopped at {len(assignment.assignments)} assignments")
+        terms: list[TermPlan] = list(task_terms)
+        users: dict[str, list[str]] = {}
+        for _, comp, bind in wanted:
+            for arg in bind.args if bind is not None else ():
+                users.setdefault(arg.name, []).append(comp)
+        reported: set[str] = set()
+        for index, comp, bind in wanted:
+            if self.variant == "M2":
+                self.notes.append(
+                    f"M2: task '{task.name}' declares no task-level bind for '{comp}'; "
+                    + ("the failure's binding is used" if bind else "left out")
+                )
+            if bind is None:
+                if self.variant == "M2":
+                    continue
+                self.reject(
+                    "missing_role", f"$.reward_mask[{index}]", 1,
+                    f"expected failure '{failure.name}' to bind component '{comp}', found no binding",
+                    f"this failure does not use '{comp}'; set its mask entry to 0",
+                )
+                continue
+            bad = False
+            for arg in bind.args:
+                r = roles.get(arg.name)
+                ok = r is not None and r.status in ("resolved", "deferred")
+                bad |= not ok
+                if ok or arg.name in reported:
+                    continue
+                reported.add(arg.name)
+                needed_by = ", ".join(users.get(arg.name, [comp]))
+                if r is not None and r.status == "ambiguous":
+                    self.reject(
+                        "ambiguous_entity", "$.entities", list(self.desc.entities),
+                        f"expected one entity for role '{arg.name}' (needed by {needed_by}), "
+                        f"found {len(r.candidates)}: {', '.join(r.candidates)}",
+                        "name the specific entity, or give a trigger state so filters can decide",
+                    )
+                elif r is None or not _blocked_by_other_role(r, reported):
+                    self.reject(
+                        "missing_role", "$.entities", list(self.desc.entities),
+                        f"expected the pool to fill role '{arg.name}' (needed by {needed_by}), "
+                        f"found {r.reason if r else 'no such role declared'}",
+                        _role_hint(failure, arg.name, r),
+                    )
+            if bad:
+                continue
+            gate, rule = (None, None)
+            if self.variant in ("M4", "potential"):
+                gate, rule = select_gate(bind, stage)
+            terms.append(TermPlan(comp, index, tuple(a.name for a in bind.args), True, gate, rule))
+        terms.sort(key=lambda t: t.index)  # stable: task-level terms keep their order
+        # a role reported twice (used by two components) is one reason
+        self.reasons = _dedupe_reasons(self.reasons)
+        if not terms and (not wanted or self.variant == "M2"):
+            self.reject(
+                "empty_reward", "$.reward_mask", list(self.desc.reward_mask),
+                "expected at least one selected reward component, found none",
+                "set the mask entry of a component this failure binds to 1",
+            )
+        return roles, tuple(terms)
+
+
+def task_level_terms(task: ir.TaskDecl, comp: str, index: int) -> list[TermPlan]:
+    """M2's terms for one component: each task-level bind, once per instance of its class.
+
+    A class argument stands for every instance (the paper's task-level entities E_l), so
+    ``bind place(can, trash_can)`` gives ``place[can_1,trash_can]`` .. ``place[can_3,trash_can]``.
+    Repeated entity tuples count once; with a single term the name stays the component's.
+    """
+    tuples: list[tuple[str, ...]] = []
+    for bind in task.binds_for(comp):
+        tuples += [t for t in task.bind_entities(bind) if t not in tuples]
+    several = len(tuples) > 1
+    return [
+        TermPlan(comp, index, t, False, key=f"{comp}[{','.join(t)}]" if several else None)
+        for t in tuples
+    ]
+
+
+def select_gate(bind: ir.BindDecl, stage: str) -> tuple[ir.Expr | None, str | None]:
+    """The first gate rule of a binding whose stage list contains ``stage`` (or ``*``)."""
+    for rule in bind.gates:
+        if rule.stages is None:
+            return rule.expr, "*"
+        names = [s.name for s in rule.stages]
+        if stage in names:
+            return rule.expr, ", ".join(names)
+    return None, None
+
+
+def _dedupe_reasons(reasons: list[Reason]) -> list[Reason]:
+    seen, out = set(), []
+    for r in reasons:
+        key = (r.code, r.field, r.message)
+        if key not in seen:
+            seen.add(key)
+            out.append(r)
+    return out
+
+
+def _blocked_by_other_role(r: RoleResult, reported: set[str]) -> bool:
+    """An unfilled role whose only problem is an unfilled role already reported."""
+    return bool(r.blocked_by) and set(r.blocked_by) <= reported
+
+
+def _closest_hint(label: str, vocab: Vocabulary) -> str:
+    import difflib
+
+    close = difflib.get_close_matches(normalize_label(label), list(vocab.entities), n=3, cutoff=0.6)
+    if close:
+        return "did you mean " + " or ".join(repr(c) for c in close) + "? (aliases are matched exactly)"
+    return "use an entity name or alias declared in the task"
+
+
+def _role_hint(failure: ir.FailureDecl, role_name: str, result: RoleResult | None = None) -> str:
+    role = failure.role(role_name)
+    if role is None:
+        return "the failure's binding names a role it does not declare"
+    kinds = " | ".join(k.name for k in role.kinds)
+    src = f" ({role.source.name})" if role.source else ""
+    cause = result.cause if result is not None else None
+    if cause == "filtered":
+        from recospec.lang.fmt.expr import expr as fmt
+
+        return f"add the entity that satisfies `{fmt(role.where)}` to the descriptor's entities"
+    if cause == "taken":
+        return f"add another entity of kind {kinds}{src}: the ones given fill other roles"
+    return f"add an entity of kind {kinds}{src} to the descriptor's entities"
+
+
+# ---- fingerprint and formula ------------------------------------------------------------------
+
+
+@by_identity(maxsize=64)
+def spec_fingerprint(spec: ir.Spec) -> str:
+    """Stable hash of the spec's meaning: spans, file paths and formatting do not count."""
+    skip = frozenset({"span", "path", "root"})  # where a spec lives is not what it means
+    return _stable_hash(ir.strip_spans(spec, skip), lambda: ir.digest(spec, skip=skip))
+
+
+def _stable_hash(data, deep_fallback) -> str:
+    """SHA-256 of canonical JSON; for data too deep for the JSON encoder, an iterative digest."""
+    try:
+        return hashlib.sha256(json.dumps(data, sort_keys=True).encode()).hexdigest()
+    except RecursionError:
+        return deep_fallback()
+
+
+def _with_fingerprint(spec: ir.Spec, plan: Plan) -> Plan:
+    payload = {
+        "spec": spec_fingerprint(spec),
+        "task": plan.task,
+        "failure": plan.failure,
+        "stage": plan.stage,
+        "variant": plan.variant,
+        "gamma": plan.gamma if plan.variant == "potential" else None,
+        "mask": list(plan.mask),
+        "roles": {n: [r.status, r.value, list(r.candidates)] for n, r in sorted(plan.roles.items())},
+        "terms": [
+            [t.component, t.index, list(t.args), t.from_roles,
+             ir.strip_spans(t.gate) if t.gate is not None else None]
+            + ([t.key] if t.key is not None else [])  # M3/M4 fingerprints stay as they were
+            for t in plan.terms
+        ],
+    }
+    digest = _stable_hash(payload, lambda: ir.digest(payload))
+    from dataclasses import replace
+
+    return replace(plan, fingerprint=digest[:32])
+
+
+def formula(plan: Plan) -> str:
+    """The reward in the paper's notation, e.g. ``R = g_place(s)·Δφ_place(can_1, trash_can) − Ω``."""
+    parts = []
+    for t in plan.terms:
+        ents = ", ".join(_show(entity_of(a, plan.roles, t.from_roles)) for a in t.args)
+        if plan.variant == "potential":
+            g = "g" if t.gate is not None else ""
+            parts.append(f"γ·{g}φ_{t.component}(s′; {ents}) − {g}φ_{t.component}(s; {ents})")
+        else:
+            gate = f"g_{t.component}(s)·" if t.gate is not None else ""
+            parts.append(f"{gate}Δφ_{t.component}({ents})")
+    body = " + ".join(parts) if parts else "0"
+    return f"R = {body} − Ω(a_r)"
+
+
+def _show(e) -> str:
+    if isinstance(e, list):
+        return "{" + "|".join(e) + "}"
+    return str(e)

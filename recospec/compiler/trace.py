@@ -1,0 +1,110 @@
+"""The compile trace in the paper's Figure 2 style, as plain lines.
+
+``recospec check`` prints the short form for accepted descriptors and every reason for rejected
+ones; ``recospec explain`` prints the full form (role filters, gate expressions, requirements,
+and, with a trigger state, the bindings and potentials at the trigger).
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+from recospec.compiler.algorithm import CheckResult, Plan, entity_of, formula
+
+
+def _show_entities(value) -> str:
+    if isinstance(value, list):
+        return "{" + ", ".join(value) + "}"
+    return str(value)
+
+
+def accepted_lines(result: CheckResult, *, full: bool = False, spec=None) -> list[str]:
+    plan: Plan = result.plan
+    desc = result.descriptor
+    out = [f"task        {plan.task}"]
+    out.append(f"failure     {desc.failure!r} -> {plan.failure}")
+    out.append(f"stage       {desc.stage!r} -> {plan.stage}")
+    out.append(f"confidence  {plan.confidence:g}")
+    out.append(f"mask        {list(plan.mask)} over ({', '.join(plan.components)})")
+    first = True
+    for label, entities in plan.labels.items():
+        head = "entities    " if first else "            "
+        out.append(f"{head}{label!r} -> {', '.join(entities)}")
+        first = False
+    first = True
+    failure = spec.tasks[plan.task].failure(plan.failure) if spec is not None else None
+    settled = result.bindings[0] if result.bindings and len(result.bindings) == 1 else {}
+    for name, role in plan.roles.items():
+        head = "roles       " if first else "            "
+        first = False
+        if role.status == "resolved":
+            line = f"{head}{name} = {role.value}"
+        elif name in settled:
+            line = f"{head}{name} = {settled[name]}  (settled by the trigger state among {', '.join(role.candidates)})"
+        else:
+            line = f"{head}{name} in {{{', '.join(role.candidates)}}}  ({role.status}: decided by the trigger state)"
+        out.append(line)
+        if full and failure is not None:
+            decl = failure.role(name)
+            if decl is not None:
+                from recospec.lang.fmt.expr import expr as fmt
+
+                if decl.where is not None:
+                    out.append(f"              where {fmt(decl.where)}")
+                if decl.choose is not None:
+                    out.append(f"              choose {decl.choose} {fmt(decl.choose_by)}")
+    first = True
+    for term in plan.terms:
+        head = "terms       " if first else "            "
+        first = False
+        ents = ", ".join(
+            settled[a] if term.from_roles and a in settled else
+            _show_entities(entity_of(a, plan.roles, term.from_roles))
+            for a in term.args
+        )
+        binding = f"{term.component}({', '.join(term.args)})" if term.from_roles else term.component
+        gate = "no gate"
+        if plan.variant in ("M4", "potential"):
+            gate = f"gate [{term.gate_stage_rule}]: {_gate_text(term)}" if term.gate is not None else "gate open"
+        out.append(f"{head}[{term.index}] {binding} -> ({ents})  {gate}")
+    out.append(f"variant     {plan.variant}" + (f" (gamma {plan.gamma:g})" if plan.variant == "potential" else ""))
+    out.append(f"reward      {formula(plan)}")
+    reg = ", ".join(f"{k} {v:g}" for k, v in plan.regularization.items())
+    out.append(f"penalties   {reg or 'none'}")
+    for binding in result.bindings or ():
+        out.append("bound       " + ", ".join(f"{k} = {v}" for k, v in binding.items()))
+    for note in plan.notes:
+        out.append(f"note        {note}")
+    out.append(f"fingerprint {plan.fingerprint}")
+    return out
+
+
+def _gate_text(term) -> str:
+    from recospec.lang.fmt.expr import expr as fmt
+
+    return fmt(term.gate)
+
+
+def rejected_lines(result: CheckResult) -> list[str]:
+    out = []
+    for r in result.rejection.reasons:
+        out.append(f"[{r.code}] {r.field}: {r.message}")
+        if r.hint:
+            out.append(f"    hint: {r.hint}")
+    return out
+
+
+def trigger_lines(reward, trigger_state) -> list[str]:
+    """Bindings and each term's potential and gate at the trigger state."""
+    out = []
+    result = reward(trigger_state, None, trigger_state)
+    for name, t in result.terms.items():
+        out.append(f"at trigger  phi_{name} = {_num(t.phi)}, gate = {_num(t.gate)}")
+    return out
+
+
+def _num(x: Any) -> str:
+    try:
+        return f"{float(x):.4g}"
+    except (TypeError, ValueError):
+        return str(x)

@@ -1,0 +1,208 @@
+"""The Lark front end: one cached LALR parser, and Lark's errors turned into ours.
+
+Callers get a syntax tree or a :class:`RecoSyntaxError` whose message says, in words, what was
+expected and what was found at ``file:line:col`` - never a Lark traceback.
+"""
+
+from __future__ import annotations
+
+import functools
+
+import lark
+from lark import Lark, Tree
+from lark.exceptions import UnexpectedCharacters, UnexpectedEOF, UnexpectedInput, UnexpectedToken
+
+from recospec.lang.diagnostics import Diagnostic, SourceSpan
+from recospec.errors import RecoSyntaxError
+from recospec.lang.shipped import grammar_path
+from recospec.lang.sources import MAX_SOURCE_BYTES, read_source  # noqa: F401  (re-exported)
+
+# How each terminal reads in a message; anonymous punctuation falls back to its literal.
+_TERMINAL_WORDS = {
+    "NAME": "a name",
+    "STRING": "a string",
+    "NUMBER": "a number",
+    "INT": "an integer",
+    "COMP_OP": "a comparison",
+    "PLUS": "'+'",
+    "MINUS": "'-'",
+    "STAR": "'*'",
+    "SLASH": "'/'",
+    "_OR": "'or'",
+    "_AND": "'and'",
+    "_NOT": "'not'",
+    "$END": "the end of the file",
+}
+
+
+
+
+@functools.lru_cache(maxsize=1)
+def get_parser() -> Lark:
+    text = grammar_path().read_text(encoding="utf-8")
+    return Lark(
+        text,
+        parser="lalr",
+        lexer="contextual",
+        propagate_positions=True,
+        maybe_placeholders=False,
+        cache=_cache_file(text),
+    )
+
+
+def _cache_file(grammar_text: str) -> str | bool:
+    """Where Lark may cache the built parser: only in recospec's own trusted cache directory.
+
+    Lark's cache is a pickle, so a world-writable place like /tmp would let another user plant
+    one; without a trusted directory the parser is simply built each time (about 50 ms).
+    """
+    import hashlib
+
+    from recospec.lang import cache
+
+    directory = cache.cache_dir()
+    if directory is None:
+        return False
+    try:
+        directory.mkdir(mode=0o700, parents=True, exist_ok=True)
+    except OSError:
+        return False
+    if not cache.trusted(directory):
+        return False
+    digest = hashlib.sha256((lark.__version__ + grammar_text).encode()).hexdigest()[:16]
+    return str(directory / f"lark-{digest}.cache")
+
+
+def parse_text(text: str, filename: str = "<string>") -> Tree:
+    """Parse `.reco` source into a Lark tree, or raise :class:`RecoSyntaxError`."""
+    if not isinstance(text, str):
+        raise TypeError(f"expected str source, found {type(text).__name__}")
+    if len(text.encode("utf-8", errors="replace")) > MAX_SOURCE_BYTES:
+        span = SourceSpan(file=filename, line=1, column=1)
+        raise RecoSyntaxError(
+            Diagnostic(
+                code="syntax-too-large",
+                level="error",
+                message=f"expected a spec of at most {MAX_SOURCE_BYTES} bytes, found a larger one",
+                span=span,
+                hint="split the spec into files joined with import",
+            ),
+            None,
+        )
+    if "\x00" in text:
+        line = text[: text.index("\x00")].count("\n") + 1
+        raise RecoSyntaxError(
+            Diagnostic(
+                code="syntax-bad-character",
+                level="error",
+                message="expected text, found a NUL byte",
+                span=SourceSpan(file=filename, line=line, column=1),
+                hint="is this a binary file?",
+            ),
+            text,
+        )
+    try:
+        return get_parser().parse(text)
+    except UnexpectedInput as exc:
+        raise RecoSyntaxError(_diagnostic_for(exc, text, filename), text) from None
+    except RecursionError:
+        raise RecoSyntaxError(
+            Diagnostic(
+                code="syntax-too-deep",
+                level="error",
+                message="expected an expression of reasonable depth, found one nested too deeply",
+                span=SourceSpan(file=filename, line=1, column=1),
+            ),
+            text,
+        ) from None
+
+
+def _describe_terminal(name: str) -> str:
+    if name in _TERMINAL_WORDS:
+        return _TERMINAL_WORDS[name]
+    try:
+        term = get_parser().get_terminal(name)
+    except KeyError:
+        return name.lower()
+    pattern = term.pattern
+    if pattern.type == "str":
+        return f"'{pattern.value}'"
+    return name.lower()
+
+
+def _expected_words(names) -> str:
+    words = sorted({_describe_terminal(n) for n in names})
+    if not words:
+        return "something else"
+    if len(words) > 8:
+        return ", ".join(words[:8]) + f", or one of {len(words) - 8} more"
+    if len(words) == 1:
+        return words[0]
+    return ", ".join(words[:-1]) + " or " + words[-1]
+
+
+def _found_words(exc: UnexpectedInput, text: str) -> str:
+    if isinstance(exc, UnexpectedToken):
+        tok = exc.token
+        if tok.type == "$END":
+            return "the end of the file"
+        return f"{_describe_terminal(tok.type)} {str(tok)!r}" if tok.type in _TERMINAL_WORDS else repr(str(tok))
+    if isinstance(exc, UnexpectedCharacters):
+        ch = text[exc.pos_in_stream] if exc.pos_in_stream < len(text) else ""
+        return f"the character {ch!r}"
+    return "the end of the file"
+
+
+def _diagnostic_for(exc: UnexpectedInput, text: str, filename: str) -> Diagnostic:
+    line = getattr(exc, "line", None) or 1
+    column = getattr(exc, "column", None) or 1
+    if isinstance(exc, UnexpectedEOF) or (
+        isinstance(exc, UnexpectedToken) and exc.token.type == "$END"
+    ):
+        line = text.count("\n") + 1
+        column = len(text.rsplit("\n", 1)[-1]) + 1
+        expected = _expected_words(exc.expected)
+        code = "syntax-unexpected-eof"
+        hint = "is a closing '}' or ')' missing?"
+    elif isinstance(exc, UnexpectedToken):
+        expected = _expected_words(exc.accepts or exc.expected)
+        code = "syntax-unexpected-token"
+        hint = _token_hint(exc)
+    else:  # UnexpectedCharacters
+        expected = _expected_words(exc.allowed or ())
+        code = "syntax-unexpected-character"
+        hint = "strings use double quotes; comments start with '#'"
+    if isinstance(line, int) and line < 1:
+        line = 1
+    end_column = column + 1
+    if isinstance(exc, UnexpectedToken) and exc.token.type != "$END":
+        end_column = column + max(1, len(str(exc.token)))
+    return Diagnostic(
+        code=code,
+        level="error",
+        message=f"expected {expected}, found {_found_words(exc, text)}",
+        span=SourceSpan(file=filename, line=line, column=column, end_line=line, end_column=end_column),
+        hint=hint,
+    )
+
+
+_KEYWORDS = {
+    "import", "kind", "component", "gate", "def", "task", "instruction", "components",
+    "min_confidence", "entity", "class", "goal", "stage", "mask", "regularize", "success",
+    "rubric", "credit", "per", "when", "complete", "bind", "failure", "aliases", "description",
+    "stages", "role", "from", "where", "choose", "lowest", "highest", "and", "or", "not", "true",
+    "false", "in", "all", "any", "count", "sum", "number", "bool", "vector",
+}
+
+
+def _token_hint(exc: UnexpectedToken) -> str | None:
+    value = str(exc.token)
+    if exc.token.type == "COMP_OP":
+        return "comparisons do not chain: write `a < b and b < c`, or parenthesize"
+    if value in _KEYWORDS and "NAME" in (exc.accepts or exc.expected):
+        return f"'{value}' is a reserved word of the language; choose another name"
+    return None
+
+
+def reserved_words() -> frozenset[str]:
+    return frozenset(_KEYWORDS)

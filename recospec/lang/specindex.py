@@ -1,0 +1,85 @@
+"""Finding the spec that defines a task: explicit ``--spec`` files, a search path, the shipped specs.
+
+A descriptor names its task; ``recospec check`` should not make users say which file defines it.
+Files are pre-scanned with a regular expression for ``task NAME {`` (cheap: no parse) and only
+the file that declares the task is loaded and checked. Loaded specs are cached for the process.
+"""
+
+from __future__ import annotations
+
+import re
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from recospec.lang import ir
+from recospec.lang.loader import LoadResult, load
+from recospec.lang.shipped import shipped_specs_dir
+
+_TASK_DECL = re.compile(r"(?m)^\s*task\s+([A-Za-z_][A-Za-z0-9_]*)\s*\{")
+
+
+@dataclass
+class SpecIndex:
+    """Task name -> spec file, over explicit specs, then the search path, then shipped specs."""
+
+    specs: Sequence[str | Path] = ()
+    search_path: Sequence[str | Path] = ()
+    include_shipped: bool = True
+    _files: dict[str, Path] | None = None
+    _loaded: dict[Path, LoadResult] = field(default_factory=dict)
+
+    def candidate_files(self) -> list[Path]:
+        files = [Path(p) for p in self.specs]
+        for d in self.search_path:
+            files.extend(sorted(Path(d).glob("*.reco")))
+        if self.include_shipped:
+            files.extend(sorted(shipped_specs_dir().glob("*.reco")))
+        return files
+
+    def files(self) -> dict[str, Path]:
+        if self._files is None:
+            found: dict[str, Path] = {}
+            for path in self.candidate_files():
+                try:
+                    text = path.read_text(encoding="utf-8", errors="replace")
+                except OSError:
+                    continue
+                for name in _TASK_DECL.findall(text):
+                    found.setdefault(name, path)
+            self._files = found
+        return self._files
+
+    def tasks(self) -> list[str]:
+        return sorted(self.files())
+
+    def load_file(self, path: Path) -> LoadResult:
+        key = path.resolve()
+        if key not in self._loaded:
+            self._loaded[key] = load(path, self.search_path)
+        return self._loaded[key]
+
+    def for_task(self, task: str | None) -> tuple[Path | None, LoadResult | None]:
+        """The spec defining ``task`` (or the only explicit spec when ``task`` is None)."""
+        if task is None:
+            if len(self.specs) == 1:
+                path = Path(self.specs[0])
+                return path, self.load_file(path)
+            return None, None
+        files = self.files()
+        path = files.get(task)
+        if path is None:
+            from recospec.lang.labels import normalize_label
+
+            wanted = normalize_label(task)
+            path = next((p for n, p in files.items() if normalize_label(n) == wanted), None)
+        if path is None:
+            return None, None
+        return path, self.load_file(path)
+
+
+def spec_for(task: str | None, specs: Sequence[str | Path] = (),
+             search_path: Sequence[str | Path] = ()) -> ir.Spec | None:
+    """Convenience for Python callers: the loaded, checked spec that defines ``task``."""
+    _, result = SpecIndex(specs, search_path).for_task(task)
+    return result.spec if result is not None and result.ok else None

@@ -1,0 +1,564 @@
+"""The executable reward: R(s, a, s') = sum_k m_k g_k(s) (phi_k(s') - phi_k(s)) - Omega(a_r).
+
+A :class:`CompiledReward` is built from a compiler :class:`~recospec.compiler.Plan`. It binds
+each selected component (and its gate) to concrete entities once, keeps the residual-action
+history its penalties need, and evaluates single states with the scalar backend or batches
+with the array backend (bit-identical, see runtime.py). ``reset(trigger_state)`` measures the
+``at_trigger`` normalizers and settles roles the static check had to defer.
+"""
+
+from __future__ import annotations
+
+import functools
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from recospec.lang import ir
+from recospec.compiler.algorithm import Plan, vocabulary
+from recospec.errors import DescriptorError, StateError
+from recospec.descriptor.rejection import Reason, Rejection
+from recospec.compiler.roles import RoleSolver, needed_roles
+from recospec.engine.runtime import (
+    ARRAY,
+    NO_REQUIREMENTS,
+    SCALAR,
+    Binder,
+    BindingError,
+    Bound,
+    Requirements,
+    is_batched,
+    make_view,
+    reads_state,
+)
+
+PENALTIES = ("residual", "smoothness", "action_delta", "sign_flip")
+_TERM_FIELDS = ("phi", "next_phi", "delta", "gate", "contribution")
+
+
+@dataclass
+class TermValue:
+    """One term of one evaluation: potentials before/after, gate, and what it added."""
+
+    phi: Any
+    next_phi: Any
+    delta: Any
+    gate: Any
+    contribution: Any
+
+
+@dataclass
+class RewardOutput:
+    total: Any
+    terms: dict[str, TermValue] = field(default_factory=dict)
+    penalties: dict[str, Any] = field(default_factory=dict)
+
+    def as_info(self, prefix: str = "reco") -> dict[str, Any]:
+        """Flat keys for a Gymnasium ``info`` dict (and TensorBoard)."""
+        info: dict[str, Any] = {_info_key(prefix, "total"): self.total}
+        for name, t in self.terms.items():
+            info[_info_key(prefix, "term", name, "delta")] = t.delta
+            info[_info_key(prefix, "term", name, "gate")] = t.gate
+            info[_info_key(prefix, "term", name, "contribution")] = t.contribution
+        for name, value in self.penalties.items():
+            info[_info_key(prefix, "penalty", name)] = value
+        return info
+
+    def to_json(self) -> dict:
+        def plain(x):
+            return x.tolist() if isinstance(x, np.ndarray) else x
+
+        return {
+            "total": plain(self.total),
+            "terms": {
+                n: {k: plain(getattr(t, k)) for k in ("phi", "next_phi", "delta", "gate", "contribution")}
+                for n, t in self.terms.items()
+            },
+            "penalties": {k: plain(v) for k, v in self.penalties.items()},
+        }
+
+
+@functools.lru_cache(maxsize=4096)
+def _info_key(*parts: str) -> str:
+    return "/".join(parts)
+
+
+@dataclass
+class _BoundTerm:
+    name: str
+    phi: Bound
+    gate: Bound | None
+
+
+class _Bundle:
+    """The terms bound to one concrete role assignment, for one backend."""
+
+    def __init__(self, spec: ir.Spec, task: ir.TaskDecl, plan: Plan, assignment: dict[str, str],
+                 backend):
+        self.backend = backend
+        binder = Binder(spec, task, backend)
+        self.assignment = dict(assignment)
+        self.terms: list[_BoundTerm] = []
+        reads = NO_REQUIREMENTS
+        for t in plan.terms:
+            args = tuple(assignment[a] if t.from_roles else a for a in t.args)
+            phi = binder.bind_call(t.component, args)
+            gate = None
+            if t.gate is not None:
+                names = dict(zip(t.args, args)) if t.from_roles else {}
+                gate = binder.bind(t.gate, {**assignment, **names})
+            self.terms.append(_BoundTerm(t.name, phi, gate))
+            reads = reads | phi.reads | (gate.reads if gate else NO_REQUIREMENTS)
+        self.reads = reads
+        self.keys = tuple(sorted(reads.keys))
+        self.slots = [s for bt in self.terms for b in (bt.phi, bt.gate) if b for s in b.triggers]
+
+    def measure(self, trigger_state: Mapping, *, batched: bool) -> None:
+        """Measure the at_trigger values, reading only what they need from the trigger state."""
+        for slot in self.slots:
+            slot.measure(make_view(trigger_state, slot.inner.reads.keys, batched))
+
+
+class CompiledReward:
+    """A reward compiled from a spec and a descriptor. Call it as ``reward(s, a_r, s')``."""
+
+    def __init__(self, spec: ir.Spec, plan: Plan):
+        self.spec = spec
+        self.plan = plan
+        self.task = spec.tasks[plan.task]
+        self.variant = plan.variant
+        self.gamma = plan.gamma
+        self.fingerprint = plan.fingerprint
+        reg = plan.regularization
+        self.lambda1 = float(reg.get("lambda1", 0.0))
+        self.lambda2 = float(reg.get("lambda2", 0.0))
+        self.action_delta = float(reg.get("action_delta", 0.0))
+        self.sign_flip = float(reg.get("sign_flip", 0.0))
+        failure = self.task.failure(plan.failure)
+        self._failure = failure
+        self._fixed = {n: r.value for n, r in plan.roles.items() if r.status == "resolved"}
+        self._needed = sorted({a for t in plan.terms if t.from_roles for a in t.args})
+        # roles whose filters read state are re-checked on every trigger, even when the static
+        # check found a single candidate: the scene must show the failure the descriptor claims
+        self._state_filtered = any(
+            r.where is not None and reads_state(spec, r.where)
+            for r in failure.roles
+            if r.name in needed_roles(failure, self._needed)
+        )
+        self._candidates = self._candidate_assignments()
+        self._probes = [_Bundle(spec, self.task, plan, a, SCALAR) for a in self._candidates[:64]]
+        self.requirements = self._union_requirements()
+        self._groups: list[tuple[np.ndarray | None, _Bundle]] = []
+        self._batched: bool | None = None
+        self._trigger: Mapping | None = None
+        self._stream: Any = None  # step(): the last state (or its view and potentials)
+        self._prev_action: np.ndarray | None = None
+        self._needs_trigger = any(b.slots for b in self._probes) or bool(plan.deferred)
+        self._ready = False
+        if not self._needs_trigger:
+            self._install(None)
+
+    # ---- construction -------------------------------------------------------------------
+
+    def _candidate_assignments(self) -> list[dict[str, str]]:
+        """Every assignment the static check left open (one, unless roles were deferred)."""
+        if not self.plan.deferred:
+            return [dict(self._fixed)]
+        binder = Binder(self.spec, self.task)
+        solver = self._solver(binder)
+        return [dict(a) for a in solver.solve(self._needed).assignments] or [dict(self._fixed)]
+
+    def _solver(self, binder: Binder) -> RoleSolver:
+        return RoleSolver(binder, self._failure, self.plan.pool, vocabulary(self.task).names)
+
+    def _union_requirements(self) -> Requirements:
+        reads = NO_REQUIREMENTS
+        for bundle in self._probes:
+            reads = reads | bundle.reads
+        if self.plan.deferred:
+            binder = Binder(self.spec, self.task)
+            for a in self._candidates[:64]:
+                for role in self._failure.roles:
+                    if role.name not in a:
+                        continue
+                    for expr in (role.where, role.choose_by):
+                        if expr is not None:
+                            try:
+                                reads = reads | binder.bind(expr, a).reads
+                            except BindingError:  # a filter that cannot bind: no candidate
+                                continue
+        return reads
+
+    # ---- trigger ------------------------------------------------------------------------
+
+    def reset(self, trigger_state: Mapping | None = None) -> CompiledReward:
+        """Start a recovery episode: measure normalizers, settle deferred roles, clear history."""
+        if trigger_state is None:
+            if self._needs_trigger:
+                raise StateError(
+                    "expected a trigger state: this reward has at_trigger normalizers or roles "
+                    "that only the trigger state can decide"
+                )
+            self._install(None)
+            return self
+        self._install(trigger_state)
+        return self
+
+    def _resolve(self, trigger_row: Mapping) -> dict[str, str]:
+        if not self.plan.deferred and not self._state_filtered:
+            return dict(self._fixed)
+        binder = Binder(self.spec, self.task)
+        result = self._solver(binder).solve(self._needed, trigger_row)
+        reasons = []
+        for name in self._needed:
+            r = result.roles.get(name)
+            if r is not None and r.blocked_by:
+                continue  # unfilled only because an earlier role is; that one is reported
+            if r is None or r.status == "unfilled":
+                reasons.append(Reason(
+                    code="missing_role", field="$.entities", value=list(self.plan.pool),
+                    message=f"expected the trigger state to leave a candidate for role '{name}', "
+                    f"found {r.reason if r else 'none'}",
+                    hint="the scene does not show the failure the descriptor reports",
+                ))
+            elif r.status != "resolved":
+                reasons.append(Reason(
+                    code="ambiguous_entity", field="$.entities", value=list(r.candidates),
+                    message=f"expected one entity for role '{name}' on the trigger state, "
+                    f"found {len(r.candidates)}: {', '.join(r.candidates)}",
+                    hint="add a `choose` clause to the role or name the entity",
+                ))
+        if reasons:
+            raise DescriptorError(Rejection(reasons=tuple(reasons), task=self.plan.task))
+        return {n: r.value for n, r in result.roles.items()} | self._fixed
+
+    def _install(self, trigger_state: Mapping | None) -> None:
+        if trigger_state is None:
+            bundle = _Bundle(self.spec, self.task, self.plan, self._fixed, SCALAR)
+            self._groups = [(None, bundle)]
+            self._batched = None
+            self._stream = None
+            self._prev_action = None
+            self._ready = True
+            return
+        batched = is_batched(trigger_state)
+        if not batched:
+            assignment = self._resolve(trigger_state)
+            bundle = _Bundle(self.spec, self.task, self.plan, assignment, SCALAR)
+            bundle.measure(trigger_state, batched=False)
+            self._groups = [(None, bundle)]
+        else:
+            rows: dict[tuple, list[int]] = {}
+            if not self.plan.deferred and self._state_filtered:
+                self._check_filters_batched(trigger_state)  # vectorized: one pass for N rows
+                rows[tuple(sorted(self._fixed.items()))] = []
+            elif self.plan.deferred:
+                for i in range(_batch_len(trigger_state)):
+                    assignment = self._resolve(_row(trigger_state, i))
+                    rows.setdefault(tuple(sorted(assignment.items())), []).append(i)
+            else:
+                rows[tuple(sorted(self._fixed.items()))] = []
+            self._groups = []
+            for key, idx in rows.items():
+                bundle = _Bundle(self.spec, self.task, self.plan, dict(key), ARRAY)
+                index = np.asarray(idx)
+                sub = trigger_state if len(rows) == 1 else _take(trigger_state, index)
+                bundle.measure(sub, batched=True)
+                self._groups.append((None if len(rows) == 1 else index, bundle))
+        self._batched = batched
+        self._trigger = trigger_state if batched else None
+        self._stream = trigger_state
+        self._prev_action = None
+        self._ready = True
+
+    def _check_filters_batched(self, trigger_state: Mapping) -> None:
+        """Statically resolved roles whose filters read state, checked on every batch row at once.
+
+        A row whose scene does not satisfy a filter rejects exactly as a single trigger would.
+        """
+        binder = Binder(self.spec, self.task, ARRAY)
+        ok = None
+        for name in needed_roles(self._failure, self._needed):
+            role = self._failure.role(name)
+            if role is None or role.where is None or not reads_state(self.spec, role.where):
+                continue
+            bound = binder.bind(role.where, self._fixed)
+            view = make_view(trigger_state, bound.reads.keys, True)
+            for slot in bound.triggers:
+                slot.measure(view)
+            verdict = np.asarray(bound.fn(view), dtype=bool)
+            ok = verdict if ok is None else ok & verdict
+        if ok is not None and not bool(np.all(ok)):
+            bad = int(np.flatnonzero(~ok)[0])
+            self._resolve(_row(trigger_state, bad))  # raises the rejection for that row
+
+    @property
+    def bindings(self) -> list[dict[str, str]]:
+        """The role assignment(s) in force (one per group of batch rows)."""
+        return [dict(b.assignment) for _, b in self._groups]
+
+    # ---- evaluation ---------------------------------------------------------------------
+
+    def __call__(self, state: Mapping, action=None, next_state: Mapping | None = None) -> RewardOutput:
+        if not self._ready:
+            raise StateError("expected reset(trigger_state) before the first step, found none")
+        if next_state is None:
+            raise StateError("expected a next state: the reward is a potential difference")
+        batched = is_batched(state)
+        if self._batched is not None and batched != self._batched:
+            raise StateError(
+                f"expected a {'batched' if self._batched else 'single'} state, as at reset, "
+                f"found a {'batched' if batched else 'single'} one"
+            )
+        if batched:
+            return self._evaluate_batch(state, action, next_state)
+        return self._evaluate_single(state, action, next_state)
+
+    def _evaluate_single(self, state, action, next_state) -> RewardOutput:
+        bundle = self._single_bundle()
+        view = make_view(state, bundle.keys, False)
+        next_view = make_view(next_state, bundle.keys, False)
+        return self._single(bundle, view, self._potentials(bundle, view), action, next_view,
+                            self._potentials(bundle, next_view))
+
+    def _single_bundle(self) -> _Bundle:
+        bundle = self._groups[0][1]
+        if bundle.backend is not SCALAR:
+            raise StateError("expected a batched state: the reward was reset with a batch")
+        return bundle
+
+    @staticmethod
+    def _potentials(bundle: _Bundle, view: dict) -> list[float]:
+        sanitize = SCALAR.sanitize
+        return [sanitize(t.phi.fn(view)) for t in bundle.terms]
+
+    def _single(self, bundle: _Bundle, view: dict, phis: list[float], action, next_view: dict,
+                next_phis: list[float]) -> RewardOutput:
+        ops = SCALAR
+        total = 0.0
+        terms: dict[str, TermValue] = {}
+        potential = self.variant == "potential"
+        for t, phi, nphi in zip(bundle.terms, phis, next_phis):
+            gate = 1.0 if t.gate is None else ops.to_float(t.gate.fn(view))
+            if potential:
+                ngate = 1.0 if t.gate is None else ops.to_float(t.gate.fn(next_view))
+                contribution = ops.sanitize(self.gamma * ngate * nphi - gate * phi)
+            else:
+                contribution = gate * (nphi - phi)
+            terms[t.name] = TermValue(phi, nphi, nphi - phi, gate, contribution)
+            total += contribution
+        penalties = self._penalties(action, batched=False)
+        for value in penalties.values():
+            total -= value
+        return RewardOutput(total=ops.sanitize(total), terms=terms, penalties=penalties)
+
+    def step(self, action, next_state: Mapping) -> RewardOutput:
+        """R(s, a_r, s') where s is the state of the last :meth:`reset` or :meth:`step`.
+
+        The streaming form a control loop wants: each state is read once, and its potentials,
+        computed as s', are reused as s on the next step. Equal to ``reward(s, a_r, s')``.
+        """
+        if not self._ready or self._stream is None:
+            raise StateError("expected reset(trigger_state) before step(), found none")
+        if self._batched:
+            out = self(self._stream, action, next_state)
+            self._stream = next_state
+            return out
+        bundle = self._single_bundle()
+        if not isinstance(self._stream, tuple):
+            view = make_view(self._stream, bundle.keys, False)
+            self._stream = (view, self._potentials(bundle, view))
+        view, phis = self._stream
+        next_view = make_view(next_state, bundle.keys, False)
+        next_phis = self._potentials(bundle, next_view)
+        out = self._single(bundle, view, phis, action, next_view, next_phis)
+        self._stream = (next_view, next_phis)
+        return out
+
+    def _evaluate_batch(self, state, action, next_state) -> RewardOutput:
+        n = _batch_len(state)
+        potential = self.variant == "potential"
+        ops = ARRAY
+        names = [t.name for t in self.plan.terms]
+        fields: dict[str, dict[str, np.ndarray]] = {k: {} for k in _TERM_FIELDS}
+        total = np.zeros(n)
+        for index, bundle in self._groups:
+            if bundle.backend is not ARRAY:
+                raise StateError("expected a single state: the reward was reset with one")
+            sub_s = state if index is None else _take(state, index)
+            sub_n = next_state if index is None else _take(next_state, index)
+            view, next_view = make_view(sub_s, bundle.keys, True), make_view(sub_n, bundle.keys, True)
+            size = n if index is None else len(index)
+            sub_total = np.zeros(size)
+            for t in bundle.terms:
+                phi = _full(ops.sanitize(t.phi.fn(view)), size)
+                nphi = _full(ops.sanitize(t.phi.fn(next_view)), size)
+                gate = np.ones(size) if t.gate is None else _full(ops.to_float(t.gate.fn(view)), size)
+                if potential:
+                    ngate = np.ones(size) if t.gate is None else _full(ops.to_float(t.gate.fn(next_view)), size)
+                    contribution = ops.sanitize(self.gamma * ngate * nphi - gate * phi)
+                else:
+                    contribution = gate * (nphi - phi)
+                sub_total = sub_total + contribution
+                for key, value in (("phi", phi), ("next_phi", nphi), ("delta", nphi - phi),
+                                   ("gate", gate), ("contribution", contribution)):
+                    if index is None:
+                        fields[key][t.name] = value
+                    else:
+                        fields[key].setdefault(t.name, np.zeros(n))[index] = value
+            if index is None:
+                total = sub_total
+            else:
+                total[index] = sub_total
+        terms = {nm: TermValue(*(fields[k][nm] for k in _TERM_FIELDS)) for nm in names}
+        penalties = self._penalties(action, batched=True, n=n)
+        for value in penalties.values():
+            total = total - value
+        return RewardOutput(total=ops.sanitize(total), terms=terms, penalties=penalties)
+
+    def _penalties(self, action, *, batched: bool, n: int | None = None) -> dict[str, Any]:
+        if action is None:
+            return {}
+        a = np.asarray(action, dtype=np.float64)
+        expected_ndim = 2 if batched else 1
+        if a.ndim != expected_ndim or (batched and a.shape[0] != n):
+            want = f"({n}, A)" if batched else "(A,)"
+            raise StateError(f"expected a residual action of shape {want}, found {a.shape}")
+        prev = self._prev_action
+        if prev is None or prev.shape != a.shape:
+            prev = np.zeros_like(a)
+        self._prev_action = a.copy()
+        if batched:
+            return self._penalties_batch(a, prev)
+        sq = d2 = d1 = 0.0
+        flips = 0
+        for x, p in zip(a.tolist(), prev.tolist()):
+            sq += x * x
+            d = x - p
+            d2 += d * d
+            d1 += abs(d)
+            flips += 1 if x * p < 0 else 0
+        s = SCALAR.sanitize
+        return {
+            "residual": s(self.lambda1 * sq),
+            "smoothness": s(self.lambda2 * d2),
+            "action_delta": s(self.action_delta * d1),
+            "sign_flip": s(self.sign_flip * flips),
+        }
+
+    def _penalties_batch(self, a: np.ndarray, prev: np.ndarray) -> dict[str, Any]:
+        n, dims = a.shape
+        sq = np.zeros(n)
+        d2 = np.zeros(n)
+        d1 = np.zeros(n)
+        flips = np.zeros(n)
+        columns, prev_columns = np.ascontiguousarray(a.T), np.ascontiguousarray(prev.T)
+        for i in range(dims):  # summed in the same order as the scalar path
+            x, p = columns[i], prev_columns[i]
+            d = x - p
+            sq = sq + x * x
+            d2 = d2 + d * d
+            d1 = d1 + np.abs(d)
+            flips = flips + (x * p < 0)
+        s = ARRAY.sanitize
+        return {
+            "residual": s(self.lambda1 * sq),
+            "smoothness": s(self.lambda2 * d2),
+            "action_delta": s(self.action_delta * d1),
+            "sign_flip": s(self.sign_flip * flips),
+        }
+
+    def reset_rows(self, rows, trigger_state: Mapping) -> None:
+        """Re-trigger some rows of a batched reward (sub-envs of a vector env that reset).
+
+        ``trigger_state`` is the current batch; only ``rows`` take their trigger from it. The
+        other rows keep the trigger they had (same roles, same normalizers) and their action
+        history, so a sub-env's reset never changes another sub-env's reward.
+        """
+        if not self._batched or self._trigger is None:
+            raise StateError("expected a batched reward reset with a batch, found a single one")
+        rows = np.asarray(rows, dtype=np.intp)
+        prev = self._prev_action
+        merged = _merge_rows(self._trigger, trigger_state, rows)
+        stream = self._stream
+        self._install(merged)
+        self._stream = _merge_rows(stream, trigger_state, rows) if isinstance(stream, Mapping) else stream
+        if prev is not None:
+            prev = prev.copy()
+            prev[rows] = 0.0
+            self._prev_action = prev
+
+
+def _full(x, size: int) -> np.ndarray:
+    arr = np.asarray(x, dtype=np.float64)
+    if arr.shape != (size,):
+        arr = np.broadcast_to(arr, (size,)).copy()
+    return arr
+
+
+def _batch_len(state: Mapping) -> int:
+    for channel in ("pos", "angle", "grasp", "contact"):
+        table = state.get(channel)
+        if isinstance(table, Mapping):
+            for value in table.values():
+                if isinstance(value, Mapping):
+                    for inner in value.values():
+                        return len(np.asarray(inner))
+                else:
+                    return len(np.asarray(value))
+    raise StateError("expected a batched state with at least one value, found none")
+
+
+def _map_state(state: Mapping, fn) -> dict:
+    out: dict = {}
+    for channel, table in state.items():
+        if not isinstance(table, Mapping):
+            continue
+        out[channel] = {
+            k: ({kk: fn(vv) for kk, vv in v.items()} if isinstance(v, Mapping) else fn(v))
+            for k, v in table.items()
+        }
+    return out
+
+
+def _merge_rows(old: Mapping, new: Mapping, rows: np.ndarray) -> dict:
+    """``old`` with ``rows`` taken from ``new`` (same channels and entities in both)."""
+    out: dict = {}
+    for channel, table in old.items():
+        if not isinstance(table, Mapping):
+            continue
+        out[channel] = {}
+        for name, value in table.items():
+            if isinstance(value, Mapping):
+                out[channel][name] = {
+                    k: _merged(v, _lookup_new(new, channel, name, k), rows) for k, v in value.items()
+                }
+            else:
+                out[channel][name] = _merged(value, _lookup_new(new, channel, name), rows)
+    return out
+
+
+def _lookup_new(state: Mapping, channel: str, *names: str):
+    try:
+        value = state[channel]
+        for n in names:
+            value = value[n]
+        return value
+    except (KeyError, TypeError):
+        raise StateError(f"expected '{channel}' of {'/'.join(names)} in the new trigger state") from None
+
+
+def _merged(old, new, rows: np.ndarray) -> np.ndarray:
+    out = np.array(old, copy=True)
+    out[rows] = np.asarray(new)[rows]
+    return out
+
+
+def _row(state: Mapping, i: int) -> dict:
+    return _map_state(state, lambda v: np.asarray(v)[i])
+
+
+def _take(state: Mapping, index: np.ndarray) -> dict:
+    return _map_state(state, lambda v: np.asarray(v)[index])

@@ -1,0 +1,46 @@
+"""Fingerprints are stable: the policy library refuses entries whose fingerprints changed.
+
+An accidental change of the hashing (not of a spec) would orphan every trained policy, so the
+shipped specs' fingerprints are golden. Regenerate with RECOSPEC_UPDATE_GOLDEN=1 only when a
+spec really changed, and say so in the commit: trained library entries for it go stale.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+
+from states import ROOT, spec_of
+
+from recospec.compiler.algorithm import spec_fingerprint
+from states import plan_of
+
+GOLDEN = ROOT / "tests/golden/fingerprints.json"
+DESCRIPTORS = {
+    "soda_can_disposal": {"task": "soda_can_disposal", "failure": "can_held_not_released",
+                          "stage": "transport", "entities": ["gripper", "can", "trash can"],
+                          "confidence": 1.0, "reward_mask": [0, 0, 1, 0]},
+    "sorting_vegetables": {"task": "sorting_vegetables", "failure": "wrong_broccoli_receptacle",
+                           "stage": "grasp", "entities": ["gripper", "broccoli", "red dish"],
+                           "confidence": 0.9, "reward_mask": [0, 1, 1, 0]},
+    "toolbox_organization": {"task": "toolbox_organization", "failure": "unclosed_lid",
+                             "stage": "close", "entities": ["gripper", "lid"],
+                             "confidence": 0.9, "reward_mask": [1, 0, 0, 1]},
+}
+
+
+def current() -> dict:
+    out = {}
+    for task, desc in DESCRIPTORS.items():
+        spec = spec_of(task)
+        out[task] = {"spec": spec_fingerprint(spec),
+                     **{v: plan_of(spec, desc, variant=v).fingerprint
+                        for v in ("M2", "M3", "M4", "potential")}}
+    return out
+
+
+def test_fingerprints_match_the_golden_record():
+    now = current()
+    if os.environ.get("RECOSPEC_UPDATE_GOLDEN"):
+        GOLDEN.write_text(json.dumps(now, indent=2, sort_keys=True) + "\n")
+    assert json.loads(GOLDEN.read_text()) == now
