@@ -40,9 +40,9 @@ from pathlib import Path
 import numpy as np
 
 from recospec.compiler.algorithm import check
+from recospec.lang.specindex import spec_for
 from recospec.reward.compiled import CompiledReward
 from recospec.reward.settle import compile_descriptor
-from recospec.lang.specindex import spec_for
 
 ROOT = Path(__file__).resolve().parent.parent
 EXAMPLES = ROOT / "examples" / "descriptors"

@@ -23,7 +23,6 @@ import gymnasium as gym
 import gymnasium_robotics
 import numpy as np
 
-from recospec.reward.settle import compile_descriptor
 from recospec.gym import (
     RecoRewardVectorWrapper,
     RecoRewardWrapper,
@@ -32,6 +31,7 @@ from recospec.gym import (
     stack_states,
 )
 from recospec.lang.loader import load_spec
+from recospec.reward.settle import compile_descriptor
 
 ENV = "FetchPickAndPlace-v4"
 SPEC = Path(__file__).resolve().parents[1] / "specs" / "fetch_pick_and_place.reco"

@@ -26,15 +26,16 @@ import argparse
 
 import numpy as np
 
-from recospec.ports import DetectorInput
 from recospec.fetch.detector import SimStateDetector
 from recospec.fetch.recovery import ScriptedRecovery
+from recospec.lang.specindex import load_task_spec
+from recospec.ports import DetectorInput
 from recospec.reward.metrics import TaskMetrics
 from recospec.train.descriptors import compile_reward
 from recospec.train.dispatcher import Dispatcher
 from recospec.train.evaluation import failure_reset
 from recospec.train.residual import ResidualScales, compose_action
-from recospec.train.trainer import load_task_spec, make_task_env, scripted_base
+from recospec.train.trainer import make_task_env, scripted_base
 
 CONTROLLERS = ("base", "oracle residual", "recovery alone")
 

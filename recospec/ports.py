@@ -19,7 +19,7 @@ every layer.
 
 from __future__ import annotations
 
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Any, Protocol, runtime_checkable
 
@@ -57,3 +57,19 @@ class DetectorInput:
 class Detector(Protocol):
     def detect(self, observation: DetectorInput) -> dict[str, Any] | None:
         """A descriptor (a JSON-ready dict) or None when no recoverable failure is seen."""
+
+
+def resolve_factory(target: str) -> Callable:
+    """``"package.module:callable"`` -> the callable: how a user names their own base policy or
+    detector factory on the command line (it crosses process boundaries as a string)."""
+    import importlib
+
+    from recospec.errors import UsageError
+
+    module, _, attr = target.partition(":")
+    if not module or not attr:
+        raise UsageError(f"expected 'module:callable', found {target!r}")
+    try:
+        return getattr(importlib.import_module(module), attr)
+    except (ImportError, AttributeError) as exc:
+        raise UsageError(f"expected an importable callable {target!r}, found {exc}") from None

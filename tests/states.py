@@ -8,8 +8,8 @@ from pathlib import Path
 import numpy as np
 from hypothesis import strategies as st
 
+from recospec.engine.entities import task_entities
 from recospec.lang.loader import load_spec
-from recospec.engine.runtime import task_entities
 
 ROOT = Path(__file__).resolve().parent.parent
 SPECS = ROOT / "specs"

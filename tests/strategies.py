@@ -16,14 +16,15 @@ import functools
 from hypothesis import strategies as st
 
 from recospec.lang import ir
-from recospec.lang.parser import grammar_path, reserved_words
+from recospec.lang.parser import keywords
+from recospec.lang.shipped import grammar_path
 
 _HEAD = "abcdefghijklmnopqrstuvwxyz_"
 NAMES = st.builds(
     lambda head, tail: head + tail,
     st.sampled_from(_HEAD),
     st.text(_HEAD + "0123456789", max_size=5),
-).filter(lambda n: n not in reserved_words())
+).filter(lambda n: n not in keywords())
 IDENTS = NAMES.map(lambda n: ir.Ident(name=n))
 
 # Characters that stress escaping and comment scanning, plus arbitrary text (no NUL, which the

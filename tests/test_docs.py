@@ -20,13 +20,13 @@ from pathlib import Path
 import pytest
 from lark import Tree
 
-from recospec.reward.settle import check
-from recospec.lang.diagnostics import has_errors
 from recospec.errors import RecoSyntaxError
+from recospec.lang.diagnostics import has_errors
 from recospec.lang.fmt import format_text
 from recospec.lang.loader import load, load_spec
 from recospec.lang.lower import parse_module
 from recospec.lang.parser import get_parser, parse_text
+from recospec.reward.settle import check
 
 ROOT = Path(__file__).resolve().parent.parent
 DOCS = ("docs/language.md", "docs/tutorial.md")

@@ -15,14 +15,14 @@ from collections.abc import Mapping
 from dataclasses import dataclass, field
 from typing import Any, Literal
 
-from recospec.lang import ir
+from recospec.compiler.roles import RoleResult, RoleSolver
 from recospec.descriptor.reading import Descriptor, read_partial
+from recospec.descriptor.rejection import Reason, Rejection
+from recospec.engine.closures import Grounder
 from recospec.errors import UsageError
+from recospec.lang import ir
 from recospec.lang.labels import normalize_label
 from recospec.lang.memo import by_identity
-from recospec.descriptor.rejection import Reason, Rejection
-from recospec.compiler.roles import RoleResult, RoleSolver
-from recospec.engine.runtime import Binder
 
 Variant = Literal["M2", "M3", "M4", "potential"]
 VARIANTS: tuple[str, ...] = ("M2", "M3", "M4", "potential")
@@ -454,8 +454,8 @@ class _Compilation:
                 task_terms += task_level_terms(task, comp, index)
                 continue
             wanted.append((index, comp, failure.bind_for(comp)))
-        binder = Binder(self.spec, task)
-        solver = RoleSolver(binder, failure, pool, {**vocab.names})
+        grounder = Grounder(self.spec, task)
+        solver = RoleSolver(grounder, failure, pool, {**vocab.names})
         needed = [a.name for _, _, b in wanted if b is not None for a in b.args]
         assignment = solver.solve(needed)  # static: the trigger state is the reward's business
         roles = assignment.roles

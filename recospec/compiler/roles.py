@@ -22,9 +22,12 @@ from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass
 from typing import Literal
 
+from recospec.engine.bound import GroundingError
+from recospec.engine.closures import Grounder
+from recospec.engine.state import make_view
 from recospec.lang import ir
+from recospec.lang.analysis import reads_state
 from recospec.lang.memo import by_identity
-from recospec.engine.runtime import Binder, BindingError, make_view, reads_state
 
 MAX_ASSIGNMENTS = 10_000
 
@@ -122,9 +125,9 @@ def needed_roles(failure: ir.FailureDecl, wanted: Iterable[str]) -> list[str]:
 class RoleSolver:
     """Enumerates role assignments for one failure over one pool."""
 
-    def __init__(self, binder: Binder, failure: ir.FailureDecl, pool: Sequence[str],
+    def __init__(self, grounder: Grounder, failure: ir.FailureDecl, pool: Sequence[str],
                  label_entities: Mapping[str, tuple[str, ...]]):
-        self.binder = binder
+        self.grounder = grounder
         self.failure = failure
         self.pool = tuple(pool)
         self.order = {e: i for i, e in enumerate(self.pool)}
@@ -139,7 +142,7 @@ class RoleSolver:
             allowed = set(self.label_entities.get(role.source.name, ()))
         out = []
         for e in self.pool:
-            info = self.binder.entities.get(e)
+            info = self.grounder.entities.get(e)
             if info is None or info.kind not in kinds:
                 continue
             if allowed is not None and e not in allowed:
@@ -149,11 +152,11 @@ class RoleSolver:
 
     def _test(self, conj: ir.Expr, names: dict[str, str], state: Mapping | None) -> bool | None:
         """True/False when decidable now; None when it needs a trigger state we don't have."""
-        if state is None and reads_state(self.binder.spec, conj):
+        if state is None and reads_state(self.grounder.spec, conj):
             return None
         try:
-            bound = self.binder.bind(conj, names)
-        except BindingError:
+            bound = self.grounder.bind(conj, names)
+        except GroundingError:
             return False  # e.g. goal() of an entity that has none: not a candidate
         if bound.is_const:
             return bool(bound.const)
@@ -311,7 +314,7 @@ class RoleSolver:
                 continue
             scored = []
             for a in assignments:
-                bound = self.binder.bind(role.choose_by, a)
+                bound = self.grounder.bind(role.choose_by, a)
                 if bound.is_const:
                     value = float(bound.const)
                 else:

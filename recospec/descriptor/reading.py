@@ -37,8 +37,8 @@ from typing import Annotated, Any, NamedTuple
 
 from pydantic import BaseModel, ConfigDict, Field, StrictBool, StrictFloat, StrictInt, StrictStr
 
-from recospec.descriptor.schema import VALIDATION_SCHEMA, task_output_schema
 from recospec.descriptor.rejection import Reason
+from recospec.descriptor.schema import VALIDATION_SCHEMA, task_output_schema
 
 __all__ = [
     "FIELDS",

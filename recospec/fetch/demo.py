@@ -81,11 +81,7 @@ def run_demo(task: str, failure: str | None = None, *, seed: int = 0,
     import gymnasium as gym
 
     import recospec.fetch  # noqa: F401  (registers the ids)
-
     from recospec.compiler.algorithm import check
-    from recospec.ports import DetectorInput
-    from recospec.gym.reward_wrapper import RecoRewardWrapper
-    from recospec.reward.settle import settle
     from recospec.compiler.trace import accepted_lines, rejected_lines, trigger_lines
     from recospec.fetch.base_policy import ScriptedBasePolicy
     from recospec.fetch.detector import SimStateDetector
@@ -93,6 +89,9 @@ def run_demo(task: str, failure: str | None = None, *, seed: int = 0,
     from recospec.fetch.registration import ENV_IDS
     from recospec.fetch.spec import task_decl, task_spec
     from recospec.fetch.state import task_adapter
+    from recospec.gym.reward_wrapper import RecoRewardWrapper
+    from recospec.ports import DetectorInput
+    from recospec.reward.settle import settle
 
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)

@@ -47,11 +47,14 @@ from typing import Any
 import numpy as np
 
 from recospec.compiler.algorithm import vocabulary
-from recospec.ports import DetectorInput
+from recospec.engine.backends import SCALAR
+from recospec.engine.closures import Grounder
+from recospec.engine.entities import task_entities
+from recospec.engine.state import make_view
 from recospec.errors import UsageError
-from recospec.lang.labels import normalize_label
-from recospec.engine.runtime import SCALAR, Binder, make_view, task_entities
 from recospec.fetch.spec import failure_mask, task_decl, task_spec
+from recospec.lang.labels import normalize_label
+from recospec.ports import DetectorInput
 
 #: The paper's per-task detector accuracies (aggregate, appendix).
 PAPER_ACCURACY = {"sorting_vegetables": 0.875, "soda_can_disposal": 0.868,
@@ -125,14 +128,14 @@ class _Gates:
     """The spec's gates bound to concrete entities, cached: ``holds(state, "inside", o, r)``."""
 
     def __init__(self, task: str):
-        self.binder = Binder(task_spec(task), task_decl(task), SCALAR)
+        self.grounder = Grounder(task_spec(task), task_decl(task), SCALAR)
         self._bound: dict[tuple, Any] = {}
 
     def holds(self, state: Mapping, gate: str, *args: str) -> bool:
         key = (gate, args)
         bound = self._bound.get(key)
         if bound is None:
-            bound = self._bound[key] = self.binder.bind_call(gate, args)
+            bound = self._bound[key] = self.grounder.bind_call(gate, args)
         return bool(bound.fn(make_view(state, bound.reads.keys, False)))
 
 

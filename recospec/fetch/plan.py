@@ -13,11 +13,11 @@ from dataclasses import dataclass, field
 import mujoco
 import numpy as np
 
-from recospec.gym.contact_table import ContactTable, geoms_of_bodies
 from recospec.fetch.entities import FINGER_BODIES
 from recospec.fetch.objects import ObjectKind
 from recospec.fetch.placement import Pose
 from recospec.fetch.sim import CLOSED, OPEN, FetchDriver
+from recospec.gym.contact_table import ContactTable, geoms_of_bodies
 
 SETTLE_STEPS = 12  # env steps (0.48 s) with the gripper still
 MAX_SETTLED_SPEED = 0.05  # m/s: the fastest a free body may move once settled

@@ -12,9 +12,9 @@ from __future__ import annotations
 from dataclasses import dataclass
 from itertools import combinations
 
-from recospec.gym.mujoco_adapter import MujocoAdapter
 from recospec.fetch.entities import ENTITY_MAPS, FINGER_BODIES
 from recospec.fetch.tasks import TaskDef
+from recospec.gym.mujoco_adapter import MujocoAdapter
 
 
 @dataclass(frozen=True)

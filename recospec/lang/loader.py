@@ -11,13 +11,11 @@ from collections.abc import Iterable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from recospec.errors import RecoSyntaxError, SpecError
 from recospec.lang import cache, ir
 from recospec.lang.diagnostics import Diagnostic, SourceSpan, has_errors
-from recospec.errors import RecoSyntaxError, SpecError
 from recospec.lang.shipped import shipped_specs_dir
 from recospec.lang.sources import read_source
-
-
 
 
 @dataclass
@@ -64,9 +62,9 @@ def _checked(spec: ir.Spec, sources: dict[str, str]) -> list[Diagnostic]:
     hit = cache.get(cache_key)
     if isinstance(hit, list):
         return hit
-    from recospec.lang.lint import run_checks
+    from recospec.lang.lint import lint
 
-    found = list(run_checks(spec))
+    found = list(lint(spec))
     cache.put(cache_key, found)
     return found
 

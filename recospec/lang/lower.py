@@ -12,9 +12,9 @@ from typing import Any
 
 from lark import Token, Tree
 
+from recospec.errors import RecoSyntaxError
 from recospec.lang import ir
 from recospec.lang.diagnostics import Diagnostic, SourceSpan
-from recospec.errors import RecoSyntaxError
 from recospec.lang.parser import parse_text
 
 

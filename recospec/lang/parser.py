@@ -7,13 +7,14 @@ expected and what was found at ``file:line:col`` - never a Lark traceback.
 from __future__ import annotations
 
 import functools
+import re
 
 import lark
 from lark import Lark, Tree
 from lark.exceptions import UnexpectedCharacters, UnexpectedEOF, UnexpectedInput, UnexpectedToken
 
-from recospec.lang.diagnostics import Diagnostic, SourceSpan
 from recospec.errors import RecoSyntaxError
+from recospec.lang.diagnostics import Diagnostic, SourceSpan
 from recospec.lang.shipped import grammar_path
 from recospec.lang.sources import MAX_SOURCE_BYTES, read_source  # noqa: F401  (re-exported)
 
@@ -186,23 +187,53 @@ def _diagnostic_for(exc: UnexpectedInput, text: str, filename: str) -> Diagnosti
     )
 
 
-_KEYWORDS = {
-    "import", "kind", "component", "gate", "def", "task", "instruction", "components",
-    "min_confidence", "entity", "class", "goal", "stage", "mask", "regularize", "success",
-    "rubric", "credit", "per", "when", "complete", "bind", "failure", "aliases", "description",
-    "stages", "role", "from", "where", "choose", "lowest", "highest", "and", "or", "not", "true",
-    "false", "in", "all", "any", "count", "sum", "number", "bool", "vector",
-}
+_IDENTIFIER = re.compile(r"[A-Za-z_][A-Za-z0-9_]*\Z")
+
+
+@functools.lru_cache(maxsize=1)
+def keywords() -> frozenset[str]:
+    """Every word the grammar spells out as a terminal (``task``, ``bind``, ``and``, ...).
+
+    Read from the grammar itself, so a keyword added to reco.lark is a keyword everywhere.
+    """
+    return frozenset(
+        t.pattern.value for t in get_parser().terminals
+        if t.pattern.type == "str" and _IDENTIFIER.match(t.pattern.value)
+    )
+
+
+@functools.lru_cache(maxsize=1)
+def expression_words() -> frozenset[str]:
+    """The keywords an expression reads as operators, literals or quantifiers (``and``,
+    ``true``, ``sum``, ...): the words reachable from the grammar's ``expr`` rule."""
+    parser = get_parser()
+    rules: dict[str, list] = {}
+    for rule in parser.rules:
+        rules.setdefault(rule.origin.name, []).append(rule)
+    terminals = {t.name: t for t in parser.terminals}
+    seen: set[str] = set()
+    stack, found = ["expr"], set()
+    while stack:
+        name = stack.pop()
+        if name in seen:
+            continue
+        seen.add(name)
+        for rule in rules.get(name, ()):
+            for symbol in rule.expansion:
+                if not symbol.is_term:
+                    stack.append(symbol.name)
+                elif symbol.name in terminals:
+                    found.add(terminals[symbol.name])
+    return frozenset(t.pattern.value for t in found
+                     if t.pattern.type == "str" and _IDENTIFIER.match(t.pattern.value))
 
 
 def _token_hint(exc: UnexpectedToken) -> str | None:
     value = str(exc.token)
     if exc.token.type == "COMP_OP":
         return "comparisons do not chain: write `a < b and b < c`, or parenthesize"
-    if value in _KEYWORDS and "NAME" in (exc.accepts or exc.expected):
+    if value in keywords() and "NAME" in (exc.accepts or exc.expected):
         return f"'{value}' is a reserved word of the language; choose another name"
     return None
 
 
-def reserved_words() -> frozenset[str]:
-    return frozenset(_KEYWORDS)

@@ -7,8 +7,8 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from recospec.lang.diagnostics import Diagnostic, SourceSpan
 from recospec.errors import RecoSyntaxError
+from recospec.lang.diagnostics import Diagnostic, SourceSpan
 
 MAX_SOURCE_BYTES = 2 * 1024 * 1024
 

@@ -12,6 +12,7 @@ from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from recospec.errors import SpecError, UsageError
 from recospec.lang import ir
 from recospec.lang.loader import LoadResult, load
 from recospec.lang.shipped import shipped_specs_dir
@@ -83,3 +84,14 @@ def spec_for(task: str | None, specs: Sequence[str | Path] = (),
     """Convenience for Python callers: the loaded, checked spec that defines ``task``."""
     _, result = SpecIndex(specs, search_path).for_task(task)
     return result.spec if result is not None and result.ok else None
+
+
+def load_task_spec(task: str, specs: Sequence[str | Path] = ()) -> ir.Spec:
+    """The checked spec that defines ``task`` (explicit files first, then the shipped specs);
+    our error when none does, or when it does not load."""
+    _, result = SpecIndex(list(specs)).for_task(task)
+    if result is None:
+        raise UsageError(f"expected a spec that defines task {task!r}, found none")
+    if not result.ok:
+        raise SpecError(result.diagnostics, result.sources)
+    return result.spec

@@ -69,43 +69,6 @@ def accepts(expected: Type, found: Type) -> bool:
 Slot = Literal["entity", "number", "bool", "vector", "value", "same"]
 
 
-@dataclass(frozen=True)
-class Builtin:
-    """A builtin's signature. ``result`` None means "the type of the first 'same'/value arg"."""
-
-    name: str
-    slots: tuple[Slot, ...]
-    result: Type | None
-    variadic: bool = False  # the last slot repeats; len(slots) is then the minimum count
-    doc: str = ""
-
-    def arity_text(self) -> str:
-        n = len(self.slots)
-        plural = "s" if n != 1 else ""
-        return f"at least {n} argument{plural}" if self.variadic else f"{n} argument{plural}"
-
-
-BUILTINS: dict[str, Builtin] = {
-    b.name: b
-    for b in (
-        Builtin("pos", ("entity",), VECTOR, doc="position of an entity"),
-        Builtin("angle", ("entity",), NUMBER, doc="articulation angle"),
-        Builtin("q_grasp", ("entity", "entity"), NUMBER, doc="grasp quality in [0, 1]"),
-        Builtin("contact", ("entity", "entity"), BOOL, doc="the two entities touch"),
-        Builtin("touched", ("entity",), BOOL, doc="the robot's gripper touches the entity"),
-        Builtin("held", ("entity",), NUMBER, doc="the task's gripper's grasp quality on it"),
-        Builtin("goal", ("entity",), ANY_ENTITY, doc="the goal entity of an entity"),
-        Builtin("norm", ("vector",), NUMBER, doc="Euclidean length"),
-        Builtin("abs", ("number",), NUMBER),
-        Builtin("sqrt", ("number",), NUMBER),
-        Builtin("min", ("number", "number"), NUMBER, variadic=True),
-        Builtin("max", ("number", "number"), NUMBER, variadic=True),
-        Builtin("clip", ("number", "number", "number"), NUMBER, doc="clip(x, lo, hi)"),
-        Builtin("select", ("bool", "same", "same"), None, doc="select(cond, a, b)"),
-        Builtin("at_trigger", ("value",), None, doc="the value at the recovery trigger"),
-    )
-}
-
 SLOT_WORDS = {
     "entity": "an entity",
     "number": "a number",

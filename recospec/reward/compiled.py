@@ -16,23 +16,25 @@ from typing import Any
 
 import numpy as np
 
-from recospec.lang import ir
 from recospec.compiler.algorithm import Plan, vocabulary
-from recospec.errors import DescriptorError, StateError
-from recospec.descriptor.rejection import Reason, Rejection
 from recospec.compiler.roles import RoleSolver, needed_roles
-from recospec.engine.runtime import (
-    ARRAY,
-    NO_REQUIREMENTS,
-    SCALAR,
-    Binder,
-    BindingError,
-    Bound,
-    Requirements,
+from recospec.descriptor.rejection import Reason, Rejection
+from recospec.engine.backends import ARRAY, SCALAR
+from recospec.engine.bound import Bound, GroundingError
+from recospec.engine.closures import Grounder
+from recospec.engine.requirements import NO_REQUIREMENTS, Requirements
+from recospec.engine.state import (
+    batch_len,
+    full_rows,
     is_batched,
     make_view,
-    reads_state,
+    merge_rows,
+    state_row,
+    take_rows,
 )
+from recospec.errors import DescriptorError, StateError
+from recospec.lang import ir
+from recospec.lang.analysis import reads_state
 
 PENALTIES = ("residual", "smoothness", "action_delta", "sign_flip")
 _TERM_FIELDS = ("phi", "next_phi", "delta", "gate", "contribution")
@@ -98,17 +100,17 @@ class _Bundle:
     def __init__(self, spec: ir.Spec, task: ir.TaskDecl, plan: Plan, assignment: dict[str, str],
                  backend):
         self.backend = backend
-        binder = Binder(spec, task, backend)
+        grounder = Grounder(spec, task, backend)
         self.assignment = dict(assignment)
         self.terms: list[_BoundTerm] = []
         reads = NO_REQUIREMENTS
         for t in plan.terms:
             args = tuple(assignment[a] if t.from_roles else a for a in t.args)
-            phi = binder.bind_call(t.component, args)
+            phi = grounder.bind_call(t.component, args)
             gate = None
             if t.gate is not None:
                 names = dict(zip(t.args, args)) if t.from_roles else {}
-                gate = binder.bind(t.gate, {**assignment, **names})
+                gate = grounder.bind(t.gate, {**assignment, **names})
             self.terms.append(_BoundTerm(t.name, phi, gate))
             reads = reads | phi.reads | (gate.reads if gate else NO_REQUIREMENTS)
         self.reads = reads
@@ -166,19 +168,19 @@ class CompiledReward:
         """Every assignment the static check left open (one, unless roles were deferred)."""
         if not self.plan.deferred:
             return [dict(self._fixed)]
-        binder = Binder(self.spec, self.task)
-        solver = self._solver(binder)
+        grounder = Grounder(self.spec, self.task)
+        solver = self._solver(grounder)
         return [dict(a) for a in solver.solve(self._needed).assignments] or [dict(self._fixed)]
 
-    def _solver(self, binder: Binder) -> RoleSolver:
-        return RoleSolver(binder, self._failure, self.plan.pool, vocabulary(self.task).names)
+    def _solver(self, grounder: Grounder) -> RoleSolver:
+        return RoleSolver(grounder, self._failure, self.plan.pool, vocabulary(self.task).names)
 
     def _union_requirements(self) -> Requirements:
         reads = NO_REQUIREMENTS
         for bundle in self._probes:
             reads = reads | bundle.reads
         if self.plan.deferred:
-            binder = Binder(self.spec, self.task)
+            grounder = Grounder(self.spec, self.task)
             for a in self._candidates[:64]:
                 for role in self._failure.roles:
                     if role.name not in a:
@@ -186,8 +188,8 @@ class CompiledReward:
                     for expr in (role.where, role.choose_by):
                         if expr is not None:
                             try:
-                                reads = reads | binder.bind(expr, a).reads
-                            except BindingError:  # a filter that cannot bind: no candidate
+                                reads = reads | grounder.bind(expr, a).reads
+                            except GroundingError:  # a filter that cannot bind: no candidate
                                 continue
         return reads
 
@@ -209,8 +211,8 @@ class CompiledReward:
     def _resolve(self, trigger_row: Mapping) -> dict[str, str]:
         if not self.plan.deferred and not self._state_filtered:
             return dict(self._fixed)
-        binder = Binder(self.spec, self.task)
-        result = self._solver(binder).solve(self._needed, trigger_row)
+        grounder = Grounder(self.spec, self.task)
+        result = self._solver(grounder).solve(self._needed, trigger_row)
         reasons = []
         for name in self._needed:
             r = result.roles.get(name)
@@ -255,8 +257,8 @@ class CompiledReward:
                 self._check_filters_batched(trigger_state)  # vectorized: one pass for N rows
                 rows[tuple(sorted(self._fixed.items()))] = []
             elif self.plan.deferred:
-                for i in range(_batch_len(trigger_state)):
-                    assignment = self._resolve(_row(trigger_state, i))
+                for i in range(batch_len(trigger_state)):
+                    assignment = self._resolve(state_row(trigger_state, i))
                     rows.setdefault(tuple(sorted(assignment.items())), []).append(i)
             else:
                 rows[tuple(sorted(self._fixed.items()))] = []
@@ -264,7 +266,7 @@ class CompiledReward:
             for key, idx in rows.items():
                 bundle = _Bundle(self.spec, self.task, self.plan, dict(key), ARRAY)
                 index = np.asarray(idx)
-                sub = trigger_state if len(rows) == 1 else _take(trigger_state, index)
+                sub = trigger_state if len(rows) == 1 else take_rows(trigger_state, index)
                 bundle.measure(sub, batched=True)
                 self._groups.append((None if len(rows) == 1 else index, bundle))
         self._batched = batched
@@ -278,13 +280,13 @@ class CompiledReward:
 
         A row whose scene does not satisfy a filter rejects exactly as a single trigger would.
         """
-        binder = Binder(self.spec, self.task, ARRAY)
+        grounder = Grounder(self.spec, self.task, ARRAY)
         ok = None
         for name in needed_roles(self._failure, self._needed):
             role = self._failure.role(name)
             if role is None or role.where is None or not reads_state(self.spec, role.where):
                 continue
-            bound = binder.bind(role.where, self._fixed)
+            bound = grounder.bind(role.where, self._fixed)
             view = make_view(trigger_state, bound.reads.keys, True)
             for slot in bound.triggers:
                 slot.measure(view)
@@ -292,7 +294,7 @@ class CompiledReward:
             ok = verdict if ok is None else ok & verdict
         if ok is not None and not bool(np.all(ok)):
             bad = int(np.flatnonzero(~ok)[0])
-            self._resolve(_row(trigger_state, bad))  # raises the rejection for that row
+            self._resolve(state_row(trigger_state, bad))  # raises the rejection for that row
 
     @property
     def bindings(self) -> list[dict[str, str]]:
@@ -378,7 +380,7 @@ class CompiledReward:
         return out
 
     def _evaluate_batch(self, state, action, next_state) -> RewardOutput:
-        n = _batch_len(state)
+        n = batch_len(state)
         potential = self.variant == "potential"
         ops = ARRAY
         names = [t.name for t in self.plan.terms]
@@ -387,17 +389,17 @@ class CompiledReward:
         for index, bundle in self._groups:
             if bundle.backend is not ARRAY:
                 raise StateError("expected a single state: the reward was reset with one")
-            sub_s = state if index is None else _take(state, index)
-            sub_n = next_state if index is None else _take(next_state, index)
+            sub_s = state if index is None else take_rows(state, index)
+            sub_n = next_state if index is None else take_rows(next_state, index)
             view, next_view = make_view(sub_s, bundle.keys, True), make_view(sub_n, bundle.keys, True)
             size = n if index is None else len(index)
             sub_total = np.zeros(size)
             for t in bundle.terms:
-                phi = _full(ops.sanitize(t.phi.fn(view)), size)
-                nphi = _full(ops.sanitize(t.phi.fn(next_view)), size)
-                gate = np.ones(size) if t.gate is None else _full(ops.to_float(t.gate.fn(view)), size)
+                phi = full_rows(ops.sanitize(t.phi.fn(view)), size)
+                nphi = full_rows(ops.sanitize(t.phi.fn(next_view)), size)
+                gate = np.ones(size) if t.gate is None else full_rows(ops.to_float(t.gate.fn(view)), size)
                 if potential:
-                    ngate = np.ones(size) if t.gate is None else _full(ops.to_float(t.gate.fn(next_view)), size)
+                    ngate = np.ones(size) if t.gate is None else full_rows(ops.to_float(t.gate.fn(next_view)), size)
                     contribution = ops.sanitize(self.gamma * ngate * nphi - gate * phi)
                 else:
                     contribution = gate * (nphi - phi)
@@ -481,84 +483,11 @@ class CompiledReward:
             raise StateError("expected a batched reward reset with a batch, found a single one")
         rows = np.asarray(rows, dtype=np.intp)
         prev = self._prev_action
-        merged = _merge_rows(self._trigger, trigger_state, rows)
+        merged = merge_rows(self._trigger, trigger_state, rows)
         stream = self._stream
         self._install(merged)
-        self._stream = _merge_rows(stream, trigger_state, rows) if isinstance(stream, Mapping) else stream
+        self._stream = merge_rows(stream, trigger_state, rows) if isinstance(stream, Mapping) else stream
         if prev is not None:
             prev = prev.copy()
             prev[rows] = 0.0
             self._prev_action = prev
-
-
-def _full(x, size: int) -> np.ndarray:
-    arr = np.asarray(x, dtype=np.float64)
-    if arr.shape != (size,):
-        arr = np.broadcast_to(arr, (size,)).copy()
-    return arr
-
-
-def _batch_len(state: Mapping) -> int:
-    for channel in ("pos", "angle", "grasp", "contact"):
-        table = state.get(channel)
-        if isinstance(table, Mapping):
-            for value in table.values():
-                if isinstance(value, Mapping):
-                    for inner in value.values():
-                        return len(np.asarray(inner))
-                else:
-                    return len(np.asarray(value))
-    raise StateError("expected a batched state with at least one value, found none")
-
-
-def _map_state(state: Mapping, fn) -> dict:
-    out: dict = {}
-    for channel, table in state.items():
-        if not isinstance(table, Mapping):
-            continue
-        out[channel] = {
-            k: ({kk: fn(vv) for kk, vv in v.items()} if isinstance(v, Mapping) else fn(v))
-            for k, v in table.items()
-        }
-    return out
-
-
-def _merge_rows(old: Mapping, new: Mapping, rows: np.ndarray) -> dict:
-    """``old`` with ``rows`` taken from ``new`` (same channels and entities in both)."""
-    out: dict = {}
-    for channel, table in old.items():
-        if not isinstance(table, Mapping):
-            continue
-        out[channel] = {}
-        for name, value in table.items():
-            if isinstance(value, Mapping):
-                out[channel][name] = {
-                    k: _merged(v, _lookup_new(new, channel, name, k), rows) for k, v in value.items()
-                }
-            else:
-                out[channel][name] = _merged(value, _lookup_new(new, channel, name), rows)
-    return out
-
-
-def _lookup_new(state: Mapping, channel: str, *names: str):
-    try:
-        value = state[channel]
-        for n in names:
-            value = value[n]
-        return value
-    except (KeyError, TypeError):
-        raise StateError(f"expected '{channel}' of {'/'.join(names)} in the new trigger state") from None
-
-
-def _merged(old, new, rows: np.ndarray) -> np.ndarray:
-    out = np.array(old, copy=True)
-    out[rows] = np.asarray(new)[rows]
-    return out
-
-
-def _row(state: Mapping, i: int) -> dict:
-    return _map_state(state, lambda v: np.asarray(v)[i])
-
-
-def _take(state: Mapping, index: np.ndarray) -> dict:
-    return _map_state(state, lambda v: np.asarray(v)[index])

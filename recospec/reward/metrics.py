@@ -12,10 +12,14 @@ from __future__ import annotations
 from collections.abc import Mapping
 from dataclasses import dataclass
 
-from recospec.lang import ir
+from recospec.engine.backends import SCALAR
+from recospec.engine.bound import Bound
+from recospec.engine.closures import Grounder
+from recospec.engine.requirements import NO_REQUIREMENTS, Requirements
+from recospec.engine.state import make_view
 from recospec.errors import UsageError
+from recospec.lang import ir
 from recospec.lang.fmt.expr import expr as format_expr
-from recospec.engine.runtime import NO_REQUIREMENTS, SCALAR, Binder, Bound, Requirements, make_view
 
 
 @dataclass(frozen=True)
@@ -34,20 +38,20 @@ class TaskMetrics:
             known = ", ".join(sorted(spec.tasks)) or "none"
             raise UsageError(f"expected a task of the spec ({known}), found {task!r}")
         self.task = decl
-        binder = Binder(spec, decl, SCALAR)
-        self._success = binder.bind(decl.success) if decl.success is not None else None
+        grounder = Grounder(spec, decl, SCALAR)
+        self._success = grounder.bind(decl.success) if decl.success is not None else None
         self._credits: list[_Credit] = []
         rubric = decl.rubric
         self.complete = rubric.complete if rubric is not None and rubric.complete is not None else 1.0
         for credit in rubric.credits if rubric is not None else ():
             if credit.per is None:
                 label = format_expr(credit.when)
-                self._credits.append(_Credit(credit.weight, binder.bind(credit.when), label))
+                self._credits.append(_Credit(credit.weight, grounder.bind(credit.when), label))
                 continue
             klass = decl.klass(credit.per.name)
             instances = klass.instances if klass is not None else (credit.per.name,)
             for inst in instances:
-                bound = binder.bind(credit.when, {credit.per.name: inst})
+                bound = grounder.bind(credit.when, {credit.per.name: inst})
                 self._credits.append(_Credit(credit.weight, bound, inst))
         reads = self._success.reads if self._success is not None else NO_REQUIREMENTS
         for c in self._credits:

@@ -14,7 +14,8 @@ from pathlib import Path
 
 import numpy as np
 
-from recospec.train.library import Entry, LibraryError
+from recospec.train.config import EntryKey
+from recospec.train.library import Entry, LibraryError, PolicyLibrary
 
 LEARNERS = {"ppo": "stable_baselines3:PPO", "sac": "stable_baselines3:SAC"}
 
@@ -85,3 +86,10 @@ def load_normalizer(path: Path):
         norm = pickle.load(f)
     norm.training = False
     return norm
+
+
+def load_actor(library: PolicyLibrary, key: EntryKey, spec, *, device: str = "cpu") -> ResidualActor:
+    """The entry's frozen residual actor, after checking its fingerprints against ``spec``."""
+    entry = library.get(key)
+    library.verify(entry, spec)
+    return ResidualActor.from_entry(entry, device=device)

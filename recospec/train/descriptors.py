@@ -14,8 +14,8 @@ from __future__ import annotations
 from collections.abc import Mapping
 from typing import Any
 
-from recospec.lang import ir
 from recospec.errors import UsageError
+from recospec.lang import ir
 
 VARIANTS = ("M2", "M3", "M4", "potential")
 

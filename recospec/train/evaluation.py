@@ -21,8 +21,9 @@ from typing import Any
 
 import numpy as np
 
-from recospec.ports import DetectorInput
 from recospec.errors import UsageError
+from recospec.ports import DetectorInput
+from recospec.train.actor import load_actor
 from recospec.train.config import EntryKey
 from recospec.train.library import LibraryError, PolicyLibrary
 from recospec.train.report import TrialResult
@@ -81,7 +82,7 @@ def load_policies(library: PolicyLibrary, spec, task: str, method: str, seed: in
                 raise LibraryError(f"expected library entry {key.label()} to have been trained "
                                    f"behind the base policy evaluated ({base}), found "
                                    f"{trained_behind}")
-            policies[f.name] = library.load(key, spec)
+            policies[f.name] = load_actor(library, key, spec)
     missing = [f for f in failures if f not in policies]
     if missing:
         raise LibraryError(f"expected library entries for {method} seed {seed} of failures "
@@ -157,9 +158,11 @@ def run_trial(env, base, metrics, dispatcher, detector, decl, failure: str, env_
 def run_job(job: EvalJob, *, env_fn: Callable | None = None) -> list[TrialResult]:
     import torch
 
+    from recospec.lang.specindex import load_task_spec
+    from recospec.ports import resolve_factory as resolve
     from recospec.reward.metrics import TaskMetrics
     from recospec.train.dispatcher import Dispatcher
-    from recospec.train.trainer import DEFAULT_BASE, load_task_spec, make_task_env, resolve
+    from recospec.train.trainer import DEFAULT_BASE, make_task_env
 
     torch.set_num_threads(1)
     spec = load_task_spec(job.task, job.specs)

@@ -174,11 +174,3 @@ class PolicyLibrary:
                 f"different spec or reward than the current one ({'; '.join(problems)}); "
                 "retrain it against the current spec"
             )
-
-    def load(self, key: EntryKey, spec, *, device: str = "cpu"):
-        """The entry's frozen residual actor, after checking its fingerprints against ``spec``."""
-        from recospec.train.actor import ResidualActor
-
-        entry = self.get(key)
-        self.verify(entry, spec)
-        return ResidualActor.from_entry(entry, device=device)

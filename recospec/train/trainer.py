@@ -9,7 +9,6 @@ finished actor and ``meta.json`` go into the policy library (recospec/train/libr
 
 from __future__ import annotations
 
-import importlib
 import json
 import os
 import pickle
@@ -21,7 +20,9 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
-from recospec.errors import SpecError, UsageError
+from recospec.errors import UsageError
+from recospec.lang.specindex import load_task_spec
+from recospec.ports import resolve_factory as resolve
 from recospec.train import lock
 from recospec.train.config import TrainConfig
 from recospec.train.library import Entry, LibraryError, PolicyLibrary
@@ -40,18 +41,6 @@ def scripted_base(env):
     return ScriptedBasePolicy(env.task.name, rates={})
 
 
-def load_task_spec(task: str, specs=()):
-    """The checked spec that defines ``task`` (explicit files first, then the shipped specs)."""
-    from recospec.lang.specindex import SpecIndex
-
-    _, result = SpecIndex(list(specs)).for_task(task)
-    if result is None:
-        raise UsageError(f"expected a spec that defines task {task!r}, found none")
-    if not result.ok:
-        raise SpecError(result.diagnostics, result.sources)
-    return result.spec
-
-
 def check_failures(spec, task: str, failures) -> None:
     """Every name in ``failures`` is a failure of ``task``, or one error naming all that are not."""
     decl = spec.tasks[task]
@@ -60,17 +49,6 @@ def check_failures(spec, task: str, failures) -> None:
         known = ", ".join(f.name for f in decl.failures)
         raise UsageError(f"expected failures of task {task} ({known}), found "
                          f"{', '.join(map(repr, unknown))}")
-
-
-def resolve(target: str) -> Callable:
-    """``"package.module:callable"`` -> the callable (for factories that cross processes)."""
-    module, _, attr = target.partition(":")
-    if not module or not attr:
-        raise UsageError(f"expected 'module:callable', found {target!r}")
-    try:
-        return getattr(importlib.import_module(module), attr)
-    except (ImportError, AttributeError) as exc:
-        raise UsageError(f"expected an importable callable {target!r}, found {exc}") from None
 
 
 def make_task_env(task: str, episode_steps: int, render_mode: str | None = None):

@@ -30,8 +30,8 @@ from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Any, Literal
 
 from recospec.compiler.algorithm import VARIANTS, CheckResult
-from recospec.reward.settle import check
 from recospec.errors import UsageError
+from recospec.reward.settle import check
 from recospec.vlm import prompt
 from recospec.vlm.errors import VLMError
 from recospec.vlm.frames import DEFAULT_INTERVAL_S

@@ -13,8 +13,8 @@ from __future__ import annotations
 
 from typing import Any
 
-from recospec.ports import DetectorInput
 from recospec.errors import UsageError
+from recospec.ports import DetectorInput
 from recospec.vlm.frames import DEFAULT_FRAMES, DEFAULT_INTERVAL, FrameHistory
 
 

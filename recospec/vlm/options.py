@@ -97,7 +97,7 @@ def detector_target(name: str) -> str:
 
 def build_detector(args, spec, task: str, env: Any = None):
     """The detector ``args`` ask for, for ``task`` of ``spec`` (``env``: a live env, if any)."""
-    from recospec.train.trainer import resolve
+    from recospec.ports import resolve_factory as resolve
 
     factory = resolve(detector_target(args.detector))
     kwargs: dict[str, Any] = {"spec": spec, "task": task, "env": env,
@@ -111,6 +111,6 @@ def build_detector(args, spec, task: str, env: Any = None):
 
 def load_spec_for(task: str, specs) -> Any:
     """The checked spec defining ``task`` (explicit ``--spec`` files first, then shipped)."""
-    from recospec.train.trainer import load_task_spec
+    from recospec.lang.specindex import load_task_spec
 
     return load_task_spec(task, specs)

@@ -26,8 +26,8 @@ from recospec.descriptor.schema import task_output_schema
 from recospec.vlm.frames import frame_offsets, image_part
 
 if TYPE_CHECKING:  # pragma: no cover
-    from recospec.lang import ir
     from recospec.descriptor.rejection import Rejection
+    from recospec.lang import ir
 
 SCHEMA_NAME_CHARS = 64  # OpenAI's limit on json_schema.name (^[a-zA-Z0-9_-]{1,64}$)
 

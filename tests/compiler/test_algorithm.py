@@ -9,15 +9,14 @@ import sys
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
-from states import ROOT, spec_of
+from states import ROOT, plan_of, spec_of
 
 from recospec.compiler.algorithm import VARIANTS, check, select_gate
-from recospec.reward.settle import compile_descriptor
-from states import plan_of
+from recospec.descriptor.rejection import REJECTION_CODES
 from recospec.errors import DescriptorError, UsageError
 from recospec.lang.labels import normalize_label
 from recospec.lang.loader import load_spec
-from recospec.descriptor.rejection import REJECTION_CODES
+from recospec.reward.settle import compile_descriptor
 
 BROCCOLI = {
     "task": "sorting_vegetables",

@@ -10,10 +10,9 @@ from __future__ import annotations
 import json
 import os
 
-from states import ROOT, spec_of
+from states import ROOT, plan_of, spec_of
 
 from recospec.compiler.algorithm import spec_fingerprint
-from states import plan_of
 
 GOLDEN = ROOT / "tests/golden/fingerprints.json"
 DESCRIPTORS = {

@@ -11,12 +11,12 @@ import pytest
 
 import recospec
 from recospec.compiler.algorithm import vocabulary
-from recospec.ports import Detector, DetectorInput
 from recospec.errors import UsageError
 from recospec.fetch.detector import PAPER_ACCURACY, RELATED, ConfusionModel, SimStateDetector
 from recospec.fetch.failures import FAILURES
 from recospec.fetch.spec import failure_mask, task_decl, task_spec
 from recospec.lang.labels import normalize_label
+from recospec.ports import Detector, DetectorInput
 
 TASKS = sorted(FAILURES)
 

@@ -18,7 +18,6 @@ import pytest
 import recospec
 import recospec.fetch
 from recospec.compiler.algorithm import vocabulary
-from recospec.ports import DetectorInput
 from recospec.fetch.detector import SimStateDetector
 from recospec.fetch.failures import FAILURES
 from recospec.fetch.recovery import ScriptedRecovery
@@ -26,6 +25,7 @@ from recospec.fetch.spec import task_decl, task_spec
 from recospec.fetch.state import task_adapter
 from recospec.gym import RecoRewardWrapper
 from recospec.lang.labels import normalize_label
+from recospec.ports import DetectorInput
 
 CASES = [(task, failure, seed) for task in sorted(FAILURES) for failure in FAILURES[task]
          for seed in (0, 1)]

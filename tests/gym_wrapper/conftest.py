@@ -125,8 +125,8 @@ def fetch_descriptor():
 @pytest.fixture(scope="session")
 def compile_fetch():
     """``compile_fetch(env_id)``: a fresh CompiledReward for that Fetch env's spec."""
-    from recospec.reward.settle import compile_descriptor
     from recospec.lang.loader import load_spec
+    from recospec.reward.settle import compile_descriptor
 
     specs = {env_id: load_spec(SPECS / name) for env_id, (name, _) in DESCRIPTORS.items()}
 

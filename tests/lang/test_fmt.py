@@ -12,9 +12,9 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 from strategies import STRINGS, expressions, modules
 
-from recospec.lang import ir
 from recospec.cli import main
 from recospec.errors import RecoSyntaxError, SpecError
+from recospec.lang import ir
 from recospec.lang.fmt import FormatError, format_module, format_text, ir_equal
 from recospec.lang.fmt.comments import scan
 from recospec.lang.fmt.expr import NUMBER_RE, number, string

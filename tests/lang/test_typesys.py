@@ -4,10 +4,10 @@ from __future__ import annotations
 
 import pytest
 
+from recospec.lang.builtins import BUILTINS
 from recospec.lang.typesys import (
     ANY_ENTITY,
     BOOL,
-    BUILTINS,
     NUMBER,
     UNKNOWN,
     VECTOR,

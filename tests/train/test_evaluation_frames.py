@@ -4,8 +4,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from recospec.reward.metrics import TaskMetrics
 from recospec.lang.specindex import spec_for as spec_of
+from recospec.reward.metrics import TaskMetrics
 from recospec.train.dispatcher import Dispatcher
 from recospec.train.evaluation import run_trial
 from recospec.train.trainer import make_task_env, scripted_base

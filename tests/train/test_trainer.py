@@ -15,6 +15,7 @@ from train_helpers import TINY_PPO
 import recospec
 from recospec.errors import RecoError, UsageError
 from recospec.train import checkpoint, evaluation, report
+from recospec.train.actor import load_actor
 from recospec.train.config import EntryKey, TrainConfig
 from recospec.train.library import FingerprintMismatch, PolicyLibrary
 from recospec.train.trainer import train
@@ -55,7 +56,7 @@ def test_entry_metadata(trained):
 
 def test_round_trip_load_and_evaluate(trained):
     lib, entry = trained
-    actor = PolicyLibrary(lib).load(entry.key, SPEC)
+    actor = load_actor(PolicyLibrary(lib), entry.key, SPEC)
     a = actor.act(np.zeros(8))
     assert a.shape == (4,) and np.all(np.abs(a) <= 1)
     job = evaluation.EvalJob(task=TASK, method="M4", seed=0, failures=(FAILURE,), trials=2,
@@ -87,7 +88,7 @@ def test_changed_spec_is_refused(trained, tmp_path):
     changed = tmp_path / "soda_can_disposal.reco"
     changed.write_text(text)
     with pytest.raises(FingerprintMismatch, match="spec fingerprint"):
-        PolicyLibrary(lib).load(entry.key, recospec.load_spec(changed))
+        load_actor(PolicyLibrary(lib), entry.key, recospec.load_spec(changed))
 
 
 def test_changed_reward_is_refused(trained, tmp_path):
@@ -96,13 +97,13 @@ def test_changed_reward_is_refused(trained, tmp_path):
     meta = {**entry.meta, "reward_fingerprint": "0" * 32}
     copy.write(entry.key, meta)
     with pytest.raises(FingerprintMismatch, match="reward fingerprint") as info:
-        copy.load(entry.key, SPEC)
+        load_actor(copy, entry.key, SPEC)
     assert isinstance(info.value, RecoError)
 
 
 def test_missing_entry_is_a_library_error(tmp_path):
     with pytest.raises(RecoError, match="expected a trained entry"):
-        PolicyLibrary(tmp_path).load(EntryKey(TASK, FAILURE, "M3", 9), SPEC)
+        load_actor(PolicyLibrary(tmp_path), EntryKey(TASK, FAILURE, "M3", 9), SPEC)
 
 
 KILLED_RUN = """
@@ -163,7 +164,7 @@ def test_sac_entry_records_its_learner(tmp_path):
                          overrides={"learning_starts": 20, "batch_size": 16, "buffer_size": 1000},
                          tensorboard=False), base=BASE)
     assert entry.meta["learner"] == "sac" and entry.steps == 40
-    assert PolicyLibrary(tmp_path).load(entry.key, SPEC).act(np.zeros(8)).shape == (4,)
+    assert load_actor(PolicyLibrary(tmp_path), entry.key, SPEC).act(np.zeros(8)).shape == (4,)
 
 
 def test_paper_preset_trains_one_rollout_with_the_papers_network(tmp_path):
@@ -266,7 +267,7 @@ def test_a_corrupt_model_is_a_library_error(trained, tmp_path):
     shutil.copytree(lib, copy)
     (PolicyLibrary(copy).path(entry.key) / "model.zip").write_bytes(b"not a zip")
     with pytest.raises(RecoError, match="expected a readable model.zip"):
-        PolicyLibrary(copy).load(entry.key, SPEC)
+        load_actor(PolicyLibrary(copy), entry.key, SPEC)
 
 
 def test_a_corrupt_checkpoint_is_our_error_on_resume(tmp_path):

@@ -15,9 +15,9 @@ import pytest
 from hypothesis import given
 from hypothesis import strategies as st
 
+from recospec.descriptor.rejection import REJECTION_CODES, Reason, Rejection
 from recospec.descriptor.schema import entity_labels, task_output_schema
 from recospec.lang.loader import load, shipped_specs_dir
-from recospec.descriptor.rejection import REJECTION_CODES, Reason, Rejection
 from recospec.vlm import prompt
 
 GOLDEN = Path(__file__).resolve().parents[1] / "golden" / "prompts"

@@ -34,8 +34,8 @@ def register(parser: argparse.ArgumentParser) -> None:
 
 def _observation(args):
     """(task, observation, env or None) from the folder or the live env."""
-    from recospec.ports import DetectorInput
     from recospec.errors import UsageError
+    from recospec.ports import DetectorInput
     from recospec.vlm.options import frames_wanted
 
     count = frames_wanted(args)

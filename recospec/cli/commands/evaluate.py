@@ -57,9 +57,10 @@ def run(args: argparse.Namespace) -> int:
 
 
 def _run(args: argparse.Namespace) -> int:
+    from recospec.lang.specindex import load_task_spec
     from recospec.train import evaluation, report
     from recospec.train.library import PolicyLibrary
-    from recospec.train.trainer import DEFAULT_BASE, check_failures, load_task_spec
+    from recospec.train.trainer import DEFAULT_BASE, check_failures
 
     spec = load_task_spec(args.task, args.spec)
     decl = spec.tasks[args.task]

@@ -87,7 +87,8 @@ def run(args: argparse.Namespace) -> int:
 
         base = args.base or DEFAULT_BASE
         configs = configs_from_args(args)
-        from recospec.train.trainer import check_failures, load_task_spec
+        from recospec.lang.specindex import load_task_spec
+        from recospec.train.trainer import check_failures
 
         check_failures(load_task_spec(args.task, args.spec), args.task, args.failure)
         if len(configs) == 1 and args.backend == "process":

@@ -40,10 +40,10 @@ from functools import partial
 
 from pydantic import BaseModel
 
-from recospec.lang.fmt import comments as fmt_comments
+from recospec.errors import RecoError, RecoSyntaxError, SpecError
 from recospec.lang import ir
 from recospec.lang.diagnostics import Diagnostic, SourceSpan
-from recospec.errors import RecoError, RecoSyntaxError, SpecError
+from recospec.lang.fmt import comments as fmt_comments
 from recospec.lang.fmt.expr import chain_atoms, integer, number, string
 from recospec.lang.lower import parse_module
 

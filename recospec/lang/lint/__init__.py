@@ -1,6 +1,7 @@
-"""Semantic checks: one rule per module, each a pure function ``check(spec) -> [Diagnostic]``.
+"""Lint rules: one per module, each a pure function ``diagnose(spec) -> [Diagnostic]``.
 
-:func:`run_checks` runs every rule over the whole loaded spec (the root module and all it
+Each rule module also lists the codes it emits (``CODES``, code -> level); :data:`CODES` here
+is built from those. :func:`lint` runs every rule over the whole loaded spec (the root module and all it
 imports) and returns every problem found, sorted by file, line, column and code. The codes,
 what triggers each and how to fix it are listed in docs/diagnostics.md.
 """
@@ -52,34 +53,40 @@ RULES = (
 )
 
 
-# Every code the rules emit, with its level; docs/diagnostics.md describes each one. (The
-# loader and parser add syntax-*, io-error, import-cycle, import-not-found, duplicate-field.)
-_ERRORS = (
-    "undefined-kind undefined-name undefined-function undefined-class class-as-value "
-    "undefined-stage undefined-component not-a-component component-not-in-task duplicate-name "
-    "duplicate-label wrong-arity wrong-kind type-mismatch bad-member unknown-attribute "
-    "missing-attribute expression-too-deep gate-unbound-role implicit-gripper "
-    "misplaced-at-trigger quantifier-outside-task recursive-call mask-mismatch mask-not-binary "
-    "mask-without-bind missing-field out-of-range unknown-regularizer bad-goal reserved-name"
-)
-_WARNINGS = (
-    "unreachable-gate shadowed-gate unused-param unused-role unused-declaration "
-    "overlapping-bind unbound-task-component"
-)
-CODES: dict[str, str] = {
-    **{c: "error" for c in _ERRORS.split()},
-    **{c: "warning" for c in _WARNINGS.split()},
-}
+# Every code the rules emit, with its level, from the rules' own tables; docs/diagnostics.md
+# describes each one. (The loader and parser add syntax-*, io-error, import-cycle,
+# import-not-found, duplicate-field.)
+INTERNAL_ERROR = "internal-error"
+CODES: dict[str, str] = {code: level for rule in RULES for code, level in rule.CODES.items()}
+CODES[INTERNAL_ERROR] = "error"
 
 
-def run_checks(spec: ir.Spec) -> list[Diagnostic]:
-    """Every diagnostic of every rule, sorted (``diagnostics.sort_key``), duplicates removed."""
+def lint(spec: ir.Spec) -> list[Diagnostic]:
+    """Every diagnostic of every rule, sorted (``diagnostics.sort_key``), duplicates removed.
+
+    A rule that crashes (a bug of ours, not of the spec) becomes one ``internal-error``
+    diagnostic naming the rule, so the other rules still report and no traceback escapes.
+    """
     seen: set[tuple] = set()
     out: list[Diagnostic] = []
     for rule in RULES:
-        for d in rule.check(spec):
+        for d in _diagnose(rule, spec):
             key = (d.code, d.message, str(d.span))
             if key not in seen:
                 seen.add(key)
                 out.append(d)
     return sorted(out, key=sort_key)
+
+
+def _diagnose(rule, spec: ir.Spec) -> list[Diagnostic]:
+    try:
+        return list(rule.diagnose(spec))
+    except Exception as exc:  # noqa: BLE001 - a crashing rule must not hide the others
+        name = rule.__name__.rpartition(".")[2]
+        return [Diagnostic(
+            code=INTERNAL_ERROR, level="error",
+            message=f"expected rule '{name}' to finish, found it crashed with "
+                    f"{type(exc).__name__}: {str(exc)[:200]}",
+            span=None,
+            hint="this is a bug in recospec, not in the spec; please report it with the spec",
+        )]

@@ -12,8 +12,11 @@ from recospec.lang.lint.infer import expression_diagnostics
 from recospec.lang.lint.report import error
 from recospec.lang.lint.sites import all_binds, all_tasks
 
+# the codes this rule emits, with their level (docs/diagnostics.md)
+CODES = {"wrong-arity": "error"}
 
-def check(spec: ir.Spec) -> list[Diagnostic]:
+
+def diagnose(spec: ir.Spec) -> list[Diagnostic]:
     out = [d for d in expression_diagnostics(spec) if d.code == "wrong-arity"]
     for task in all_tasks(spec):
         for _, bind in all_binds(task):

@@ -5,7 +5,7 @@ from __future__ import annotations
 from collections.abc import Iterable
 
 from recospec.lang import ir
-from recospec.lang.typesys import BUILTINS
+from recospec.lang.builtins import BUILTINS
 from recospec.lang.lint.walk import calls
 
 

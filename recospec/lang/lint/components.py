@@ -8,13 +8,20 @@ in that list, or the compiler would build a term the mask cannot select.
 from __future__ import annotations
 
 from recospec.lang import ir
+from recospec.lang.builtins import BUILTINS
 from recospec.lang.diagnostics import Diagnostic
-from recospec.lang.typesys import BUILTINS
 from recospec.lang.lint.report import did_you_mean, error, names_text
 from recospec.lang.lint.sites import all_binds, all_tasks
 
+# the codes this rule emits, with their level (docs/diagnostics.md)
+CODES = {
+    "component-not-in-task": "error",
+    "not-a-component": "error",
+    "undefined-component": "error",
+}
 
-def check(spec: ir.Spec) -> list[Diagnostic]:
+
+def diagnose(spec: ir.Spec) -> list[Diagnostic]:
     out: list[Diagnostic] = []
     for task in all_tasks(spec):
         for ident in task.components:

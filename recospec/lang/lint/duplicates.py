@@ -14,14 +14,17 @@ from collections.abc import Iterable
 from pathlib import PurePath
 
 from recospec.lang import ir
+from recospec.lang.builtins import BUILTINS
 from recospec.lang.diagnostics import Diagnostic, SourceSpan
 from recospec.lang.labels import normalize_label
-from recospec.lang.typesys import BUILTINS
 from recospec.lang.lint.report import error
 from recospec.lang.lint.sites import all_functions, all_tasks
 
+# the codes this rule emits, with their level (docs/diagnostics.md)
+CODES = {"duplicate-label": "error", "duplicate-name": "error"}
 
-def check(spec: ir.Spec) -> list[Diagnostic]:
+
+def diagnose(spec: ir.Spec) -> list[Diagnostic]:
     out = _unique("kind", ((k.name, k) for m in spec.modules for k in m.kinds))
     out += _unique("function", ((f.name, f) for f in all_functions(spec)))
     out += _unique("task", ((t.name, t) for t in all_tasks(spec)))

@@ -13,8 +13,16 @@ from recospec.lang.diagnostics import Diagnostic
 from recospec.lang.lint.report import error, names_text
 from recospec.lang.lint.sites import all_tasks
 
+# the codes this rule emits, with their level (docs/diagnostics.md)
+CODES = {
+    "bad-goal": "error",
+    "missing-attribute": "error",
+    "out-of-range": "error",
+    "unknown-attribute": "error",
+}
 
-def check(spec: ir.Spec) -> list[Diagnostic]:
+
+def diagnose(spec: ir.Spec) -> list[Diagnostic]:
     out: list[Diagnostic] = []
     for task in all_tasks(spec):
         for decl in (*task.entities, *task.classes):

@@ -10,20 +10,23 @@ from __future__ import annotations
 
 from recospec.lang import ir
 from recospec.lang.diagnostics import Diagnostic
+from recospec.lang.builtins import IMPLICIT_GRIPPER
 from recospec.lang.lint.callgraph import builtin_users, call_graph, reachable
 from recospec.lang.lint.report import error, names_text
 from recospec.lang.lint.sites import all_tasks, task_roots, task_sites
 from recospec.lang.lint.walk import calls
 
-IMPLICIT = frozenset({"held", "touched"})
+
+# the codes this rule emits, with their level (docs/diagnostics.md)
+CODES = {"implicit-gripper": "error"}
 
 
-def check(spec: ir.Spec) -> list[Diagnostic]:
-    users = builtin_users(spec, IMPLICIT)
+def diagnose(spec: ir.Spec) -> list[Diagnostic]:
+    users = builtin_users(spec, IMPLICIT_GRIPPER)
     graph = call_graph(spec)
     out = []
     for task in all_tasks(spec):
-        direct = any(c.func in IMPLICIT for s in task_sites(task) for c in calls(s.expr))
+        direct = any(c.func in IMPLICIT_GRIPPER for s in task_sites(task) for c in calls(s.expr))
         if not direct and not reachable(graph, task_roots(task)) & users:
             continue
         grippers = [e.name for e in task.entities if e.kind.name == "gripper"]

@@ -10,17 +10,21 @@ do not report it again.
 from __future__ import annotations
 
 from recospec.lang import ir
+from recospec.lang.builtins import BUILTINS, Builtin
 from recospec.lang.diagnostics import Diagnostic
+from recospec.lang.lint.callgraph import at_trigger_users
+from recospec.lang.lint.report import did_you_mean, error
+from recospec.lang.lint.scopes import Scope, Symbol
+from recospec.lang.lint.sites import expression_sites
+from recospec.lang.memo import by_identity
 from recospec.lang.typesys import (
     ANY_ENTITY,
     BOOL,
-    BUILTINS,
     NUMBER,
     SLOT_WORDS,
     UNKNOWN,
     VECTOR,
     VECTOR_MEMBERS,
-    Builtin,
     Type,
     accepts,
     arithmetic_result,
@@ -28,10 +32,6 @@ from recospec.lang.typesys import (
     slot_accepts,
     value_type,
 )
-from recospec.lang.lint.callgraph import at_trigger_users
-from recospec.lang.lint.report import did_you_mean, error
-from recospec.lang.lint.scopes import Scope, Symbol
-from recospec.lang.lint.sites import expression_sites
 
 _ORDINALS = ("first", "second", "third", "fourth", "fifth", "sixth")
 
@@ -40,13 +40,18 @@ def ordinal(i: int) -> str:
     return _ORDINALS[i] if i < len(_ORDINALS) else f"#{i + 1}"
 
 
-def expression_diagnostics(spec: ir.Spec) -> list[Diagnostic]:
-    """Every diagnostic the type walk finds in every expression of the spec."""
+@by_identity(maxsize=8)
+def expression_diagnostics(spec: ir.Spec) -> tuple[Diagnostic, ...]:
+    """Every diagnostic the type walk finds in every expression of the spec.
+
+    The walk runs once per spec: every rule that reports expression problems reads this and
+    keeps its own codes.
+    """
     checker = ExprChecker(spec)
     out: list[Diagnostic] = []
     for site in expression_sites(spec):
         out.extend(checker.check(site.expr, site.scope, site.expected))
-    return out
+    return tuple(out)
 
 
 class ExprChecker:

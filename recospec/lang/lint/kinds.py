@@ -10,14 +10,17 @@ from __future__ import annotations
 
 from recospec.lang import ir
 from recospec.lang.diagnostics import Diagnostic
-from recospec.lang.typesys import Type, entity
 from recospec.lang.lint.infer import expression_diagnostics
 from recospec.lang.lint.report import error
 from recospec.lang.lint.scopes import kind_names, resolve_label, task_symbols
 from recospec.lang.lint.sites import all_binds, all_tasks
+from recospec.lang.typesys import Type, entity
+
+# the codes this rule emits, with their level (docs/diagnostics.md)
+CODES = {"wrong-kind": "error"}
 
 
-def check(spec: ir.Spec) -> list[Diagnostic]:
+def diagnose(spec: ir.Spec) -> list[Diagnostic]:
     out = [d for d in expression_diagnostics(spec) if d.code == "wrong-kind"]
     for task in all_tasks(spec):
         out += _binds(spec, task)

@@ -12,8 +12,11 @@ from recospec.lang.diagnostics import Diagnostic
 from recospec.lang.lint.report import error, names_text
 from recospec.lang.lint.sites import all_tasks
 
+# the codes this rule emits, with their level (docs/diagnostics.md)
+CODES = {"mask-mismatch": "error", "mask-not-binary": "error", "mask-without-bind": "error"}
 
-def check(spec: ir.Spec) -> list[Diagnostic]:
+
+def diagnose(spec: ir.Spec) -> list[Diagnostic]:
     out: list[Diagnostic] = []
     for task in all_tasks(spec):
         if task.mask is not None:

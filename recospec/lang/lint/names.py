@@ -15,10 +15,17 @@ from recospec.lang.lint.report import did_you_mean, error
 from recospec.lang.lint.scopes import resolve_label, task_symbols
 from recospec.lang.lint.sites import all_binds, all_tasks, kind_refs
 
-CODES = ("undefined-name", "undefined-function", "undefined-class", "class-as-value")
+# the codes this rule emits, with their level (docs/diagnostics.md)
+CODES = {
+    "undefined-name": "error",
+    "undefined-function": "error",
+    "undefined-class": "error",
+    "class-as-value": "error",
+    "undefined-kind": "error",
+}
 
 
-def check(spec: ir.Spec) -> list[Diagnostic]:
+def diagnose(spec: ir.Spec) -> list[Diagnostic]:
     out = [d for d in expression_diagnostics(spec) if d.code in CODES]
     out += _kinds(spec)
     for task in all_tasks(spec):

@@ -11,6 +11,9 @@ from recospec.lang import ir
 from recospec.lang.diagnostics import Diagnostic
 from recospec.lang.lint.infer import expression_diagnostics
 
+# the codes this rule emits, with their level (docs/diagnostics.md)
+CODES = {"quantifier-outside-task": "error"}
 
-def check(spec: ir.Spec) -> list[Diagnostic]:
+
+def diagnose(spec: ir.Spec) -> list[Diagnostic]:
     return [d for d in expression_diagnostics(spec) if d.code == "quantifier-outside-task"]

@@ -11,8 +11,11 @@ from recospec.lang.diagnostics import Diagnostic
 from recospec.lang.lint.callgraph import call_graph
 from recospec.lang.lint.report import error
 
+# the codes this rule emits, with their level (docs/diagnostics.md)
+CODES = {"recursive-call": "error"}
 
-def check(spec: ir.Spec) -> list[Diagnostic]:
+
+def diagnose(spec: ir.Spec) -> list[Diagnostic]:
     graph = call_graph(spec)
     out: list[Diagnostic] = []
     reported: set[frozenset[str]] = set()

@@ -11,13 +11,14 @@ from recospec.lang import ir
 from recospec.lang.diagnostics import Diagnostic
 from recospec.lang.lint.report import error
 from recospec.lang.lint.sites import all_tasks
-
-# words the expression grammar reads as operators, literals or quantifiers, never as names
-EXPRESSION_WORDS = frozenset({"true", "false", "not", "and", "or", "in", "all", "any", "count",
-                              "sum"})
+from recospec.lang.parser import expression_words
 
 
-def check(spec: ir.Spec) -> list[Diagnostic]:
+# the codes this rule emits, with their level (docs/diagnostics.md)
+CODES = {"reserved-name": "error"}
+
+
+def diagnose(spec: ir.Spec) -> list[Diagnostic]:
     out: list[Diagnostic] = []
     for module in spec.modules:
         for fn in module.functions:
@@ -40,5 +41,5 @@ def _names(what: str, items) -> list[Diagnostic]:
             f"rename it: '{name}' is an operator, literal or quantifier inside expressions",
         )
         for name, node in items
-        if name in EXPRESSION_WORDS
+        if name in expression_words()
     ]

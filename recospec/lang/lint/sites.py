@@ -6,10 +6,10 @@ from collections.abc import Iterator
 from dataclasses import dataclass
 
 from recospec.lang import ir
-from recospec.lang.typesys import BOOL, NUMBER, Type, value_type
 from recospec.lang.lint import scopes
 from recospec.lang.lint.scopes import Scope
 from recospec.lang.lint.walk import calls
+from recospec.lang.typesys import BOOL, NUMBER, Type, value_type
 
 
 @dataclass(frozen=True)

@@ -13,8 +13,11 @@ from recospec.lang.lint.report import did_you_mean, error, names_text, warning
 from recospec.lang.lint.scopes import bind_text
 from recospec.lang.lint.sites import all_tasks
 
+# the codes this rule emits, with their level (docs/diagnostics.md)
+CODES = {"undefined-stage": "error", "shadowed-gate": "warning", "unreachable-gate": "warning"}
 
-def check(spec: ir.Spec) -> list[Diagnostic]:
+
+def diagnose(spec: ir.Spec) -> list[Diagnostic]:
     out: list[Diagnostic] = []
     for task in all_tasks(spec):
         stages = [s.name for s in task.stages]

@@ -16,8 +16,11 @@ from recospec.lang.diagnostics import Diagnostic
 from recospec.lang.lint.report import warning
 from recospec.lang.lint.sites import all_tasks
 
+# the codes this rule emits, with their level (docs/diagnostics.md)
+CODES = {"overlapping-bind": "warning", "unbound-task-component": "warning"}
 
-def check(spec: ir.Spec) -> list[Diagnostic]:
+
+def diagnose(spec: ir.Spec) -> list[Diagnostic]:
     out: list[Diagnostic] = []
     for task in all_tasks(spec):
         out += _overlaps(task)

@@ -16,8 +16,11 @@ from recospec.lang.lint.sites import all_tasks
 
 REGULARIZERS = ("lambda1", "lambda2", "action_delta", "sign_flip")
 
+# the codes this rule emits, with their level (docs/diagnostics.md)
+CODES = {"missing-field": "error", "out-of-range": "error", "unknown-regularizer": "error"}
 
-def check(spec: ir.Spec) -> list[Diagnostic]:
+
+def diagnose(spec: ir.Spec) -> list[Diagnostic]:
     out: list[Diagnostic] = []
     for task in all_tasks(spec):
         out += _fields(task)

@@ -13,10 +13,16 @@ from recospec.lang.diagnostics import Diagnostic
 from recospec.lang.lint.infer import expression_diagnostics
 from recospec.lang.lint.report import error
 
-CODES = ("type-mismatch", "bad-member", "unknown-attribute", "expression-too-deep")
+# the codes this rule emits, with their level (docs/diagnostics.md)
+CODES = {
+    "type-mismatch": "error",
+    "bad-member": "error",
+    "unknown-attribute": "error",
+    "expression-too-deep": "error",
+}
 
 
-def check(spec: ir.Spec) -> list[Diagnostic]:
+def diagnose(spec: ir.Spec) -> list[Diagnostic]:
     out = [d for d in expression_diagnostics(spec) if d.code in CODES]
     for module in spec.modules:
         for kind in module.kinds:

@@ -18,8 +18,11 @@ from recospec.lang.lint.report import warning
 from recospec.lang.lint.sites import all_functions, all_tasks, kind_refs, task_roots
 from recospec.lang.lint.walk import free_names
 
+# the codes this rule emits, with their level (docs/diagnostics.md)
+CODES = {"unused-declaration": "warning", "unused-param": "warning", "unused-role": "warning"}
 
-def check(spec: ir.Spec) -> list[Diagnostic]:
+
+def diagnose(spec: ir.Spec) -> list[Diagnostic]:
     out = [d for fn in all_functions(spec) for d in _params(fn)]
     for task in all_tasks(spec):
         for failure in task.failures:

@@ -34,7 +34,7 @@ LOADER_GOLDEN = {
 }
 # Unreachable from source the parser accepts (the lowering's own depth limit comes first);
 # tests/lang/lint/test_types.py builds such an IR directly.
-NO_GOLDEN = {"expression-too-deep"}
+NO_GOLDEN = {"expression-too-deep", "internal-error"}  # internal-error: tests/lang/lint/test_init.py
 
 
 def render_case(name: str) -> tuple[str, set[str]]:

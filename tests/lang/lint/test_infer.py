@@ -7,10 +7,10 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from recospec.lang import ir
-from recospec.lang.lint import run_checks
+from recospec.lang.diagnostics import sort_key
+from recospec.lang.lint import lint
 from recospec.lang.lint.infer import ExprChecker
 from recospec.lang.lint.scopes import function_scope, task_scope
-from recospec.lang.diagnostics import sort_key
 from recospec.lang.loader import load
 from recospec.lang.typesys import BOOL, NUMBER, VECTOR, Type
 
@@ -152,7 +152,7 @@ def test_any_expression_checks_and_every_message_says_expected(expr):
     fn = SPEC.functions["dist"].model_copy(update={"name": "probe", "body": expr})
     module = ir.Module(path="case.reco", functions=(fn,), tasks=(task,))
     spec = SPEC.model_copy(update={"modules": (*SPEC.modules[:-1], module)})
-    diags = run_checks(spec)
+    diags = lint(spec)
     assert all(d.message.startswith("expected ") for d in diags)
     assert all(d.level in ("error", "warning") for d in diags)
     assert diags == sorted(diags, key=sort_key)

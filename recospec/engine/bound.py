@@ -1,0 +1,51 @@
+"""A bound expression: a closure over a state view, its type, what it reads, its constant."""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import Any
+
+from recospec.engine.requirements import NO_REQUIREMENTS, Requirements
+from recospec.errors import RecoError
+
+Value = Any  # float | bool | tuple[float, float, float] | np.ndarray | tuple of arrays
+Fn = Callable[[dict], Value]
+
+
+class GroundingError(RecoError):
+    """An expression could not be grounded to concrete entities (a spec/binding mismatch)."""
+
+
+@dataclass(frozen=True)
+class Bound:
+    """A bound expression: its closure, result type, what it reads, and its value if constant."""
+
+    fn: Fn
+    type: str  # "number" | "bool" | "vector" | "entity"
+    reads: Requirements = NO_REQUIREMENTS
+    const: Value = None
+    is_const: bool = False
+    entity: str | None = None  # for type == "entity"
+    triggers: tuple[TriggerSlot, ...] = ()
+
+
+class TriggerSlot:
+    """The value of ``at_trigger(expr)``: measured by :meth:`measure`, read by the closure."""
+
+    __slots__ = ("inner", "measured", "value")
+
+    def __init__(self, inner: Bound):
+        self.inner = inner
+        self.value: Value = None
+        self.measured = False
+
+    def measure(self, view: dict) -> None:
+        self.value = self.inner.fn(view)
+        self.measured = True
+
+
+def _const(value: Value, type_: str) -> Bound:
+    return Bound(fn=lambda v, _c=value: _c, type=type_, const=value, is_const=True)
+
+

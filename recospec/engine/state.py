@@ -1,0 +1,210 @@
+"""State views: what a closure reads, taken from a plain-data state (docs/state.md).
+
+Every helper that reads, splits or merges states lives here: single and batched views, the
+batch length, single rows and row subsets, and merging re-triggered rows into a batch.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+
+from recospec.engine.backends import np
+from recospec.engine.requirements import Key
+from recospec.errors import StateError
+
+
+def make_view(state: Mapping, keys, batched: bool) -> dict:
+    """Read exactly ``keys`` from a plain-data state into the flat form closures use."""
+    if type(state) is not dict and not isinstance(state, Mapping):
+        raise StateError(f"expected a state mapping, found {type(state).__name__}")
+    view: dict = {}
+    if not batched:
+        for key in keys:
+            # the per-step hot path: plain dicts of plain numbers, no numpy, no ABC checks
+            try:
+                table = state[key[0]]
+                raw = table[key[1]] if len(key) == 2 else table[key[1]][key[2]]
+            except (KeyError, TypeError, IndexError):
+                raw = None
+            fast = None if raw is None else _read_scalar_fast(key[0], raw)
+            view[key] = fast if fast is not None else _read_key(state, key, False)
+        return view
+    for key in keys:
+        view[key] = _read_key(state, key, batched)
+    return view
+
+
+def _lookup(state: Mapping, channel: str, *names: str):
+    table = state.get(channel)
+    if not isinstance(table, Mapping):
+        raise StateError(f"expected channel '{channel}' in the state, found none")
+    if len(names) == 1:
+        if names[0] not in table:
+            raise StateError(f"expected '{channel}' of entity '{names[0]}' in the state, found none")
+        return table[names[0]]
+    a, b = names
+    for x, y in ((a, b), (b, a)) if channel == "contact" else ((a, b),):
+        inner = table.get(x)
+        if isinstance(inner, Mapping) and y in inner:
+            return inner[y]
+    raise StateError(f"expected '{channel}' of ({a}, {b}) in the state, found none")
+
+
+def _read_key(state: Mapping, key: Key, batched: bool):
+    channel = key[0]
+    raw = _lookup(state, channel, *key[1:])
+    if not batched:
+        fast = _read_scalar_fast(channel, raw)
+        if fast is not None:
+            return fast
+    try:
+        if channel == "pos":
+            arr = np.asarray(raw, dtype=np.float64)
+            if arr.shape[-1:] != (3,) or arr.ndim != (2 if batched else 1):
+                raise StateError(
+                    f"expected pos of '{key[1]}' of shape {'(N, 3)' if batched else '(3,)'}, "
+                    f"found shape {arr.shape}"
+                )
+            if batched:
+                return (arr[:, 0], arr[:, 1], arr[:, 2])
+            return (float(arr[0]), float(arr[1]), float(arr[2]))
+        dtype = np.bool_ if channel == "contact" else np.float64
+        arr = np.asarray(raw, dtype=dtype)
+        if arr.ndim != (1 if batched else 0):
+            raise StateError(
+                f"expected {channel} of {', '.join(key[1:])} as {'an (N,) array' if batched else 'a scalar'}, "
+                f"found shape {arr.shape}"
+            )
+        if batched:
+            return arr
+        return bool(arr) if dtype is np.bool_ else float(arr)
+    except (TypeError, ValueError) as exc:
+        raise StateError(f"expected numbers for {channel} of {', '.join(key[1:])}, found {exc}") from None
+
+
+_FLOATS = (float, int)
+
+
+def _is_array(x) -> bool:
+    return type(x).__name__ == "ndarray" and type(x).__module__ == "numpy"
+
+
+def _read_scalar_fast(channel: str, raw):
+    """The common per-step cases without numpy: lists/tuples/1-D arrays of plain numbers."""
+    if channel == "pos":
+        if _is_array(raw) and raw.shape == (3,) and raw.dtype.kind in "fiu":
+            x, y, z = raw.tolist()
+            return (float(x), float(y), float(z))
+        if isinstance(raw, (list, tuple)) and len(raw) == 3:
+            x, y, z = raw
+            if type(x) in _FLOATS and type(y) in _FLOATS and type(z) in _FLOATS:
+                return (float(x), float(y), float(z))
+        return None
+    if channel == "contact":
+        if type(raw) is bool:
+            return raw
+        return None
+    if type(raw) in _FLOATS:
+        return float(raw)
+    return None
+
+
+def is_batched(state: Mapping) -> bool:
+    """A state is a batch when its values have a leading dimension (positions: (N, 3))."""
+    if not isinstance(state, Mapping):
+        return False
+    for channel, per_entity in (("pos", 2), ("angle", 1), ("grasp", 1), ("contact", 1)):
+        table = state.get(channel)
+        if not isinstance(table, Mapping):
+            continue
+        for value in table.values():
+            if isinstance(value, Mapping):
+                for inner in value.values():
+                    return _ndim(inner) == per_entity
+                continue
+            return _ndim(value) == per_entity
+    return False
+
+
+def _ndim(value) -> int:
+    if type(value) in (list, tuple):
+        return 1 + (_ndim(value[0]) if value else 0)
+    if type(value) in (float, int, bool):
+        return 0
+    return int(getattr(value, "ndim", 0)) if hasattr(value, "ndim") else np.ndim(value)
+
+
+# ---- batches: length, rows, merging -----------------------------------------------------
+
+
+def full_rows(x, size: int) -> np.ndarray:
+    arr = np.asarray(x, dtype=np.float64)
+    if arr.shape != (size,):
+        arr = np.broadcast_to(arr, (size,)).copy()
+    return arr
+
+
+def batch_len(state: Mapping) -> int:
+    for channel in ("pos", "angle", "grasp", "contact"):
+        table = state.get(channel)
+        if isinstance(table, Mapping):
+            for value in table.values():
+                if isinstance(value, Mapping):
+                    for inner in value.values():
+                        return len(np.asarray(inner))
+                else:
+                    return len(np.asarray(value))
+    raise StateError("expected a batched state with at least one value, found none")
+
+
+def _map_state(state: Mapping, fn) -> dict:
+    out: dict = {}
+    for channel, table in state.items():
+        if not isinstance(table, Mapping):
+            continue
+        out[channel] = {
+            k: ({kk: fn(vv) for kk, vv in v.items()} if isinstance(v, Mapping) else fn(v))
+            for k, v in table.items()
+        }
+    return out
+
+
+def merge_rows(old: Mapping, new: Mapping, rows: np.ndarray) -> dict:
+    """``old`` with ``rows`` taken from ``new`` (same channels and entities in both)."""
+    out: dict = {}
+    for channel, table in old.items():
+        if not isinstance(table, Mapping):
+            continue
+        out[channel] = {}
+        for name, value in table.items():
+            if isinstance(value, Mapping):
+                out[channel][name] = {
+                    k: _merged(v, _lookup_new(new, channel, name, k), rows) for k, v in value.items()
+                }
+            else:
+                out[channel][name] = _merged(value, _lookup_new(new, channel, name), rows)
+    return out
+
+
+def _lookup_new(state: Mapping, channel: str, *names: str):
+    try:
+        value = state[channel]
+        for n in names:
+            value = value[n]
+        return value
+    except (KeyError, TypeError):
+        raise StateError(f"expected '{channel}' of {'/'.join(names)} in the new trigger state") from None
+
+
+def _merged(old, new, rows: np.ndarray) -> np.ndarray:
+    out = np.array(old, copy=True)
+    out[rows] = np.asarray(new)[rows]
+    return out
+
+
+def state_row(state: Mapping, i: int) -> dict:
+    return _map_state(state, lambda v: np.asarray(v)[i])
+
+
+def take_rows(state: Mapping, index: np.ndarray) -> dict:
+    return _map_state(state, lambda v: np.asarray(v)[index])
