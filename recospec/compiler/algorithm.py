@@ -9,209 +9,26 @@ turns a plan into an executable :class:`~recospec.reward.CompiledReward`.
 
 from __future__ import annotations
 
-import hashlib
-import json
 from collections.abc import Mapping
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from typing import Any, Literal
 
+from recospec.compiler.fingerprint import with_fingerprint
+from recospec.compiler.plan import CheckResult, Plan, TermPlan
 from recospec.compiler.roles import RoleResult, RoleSolver
+from recospec.compiler.vocabulary import Vocabulary, vocabulary
 from recospec.descriptor.reading import Descriptor, read_partial
 from recospec.descriptor.rejection import Reason, Rejection
 from recospec.engine.closures import Grounder
 from recospec.errors import UsageError
 from recospec.lang import ir
 from recospec.lang.labels import normalize_label
-from recospec.lang.memo import by_identity
 
 Variant = Literal["M2", "M3", "M4", "potential"]
 VARIANTS: tuple[str, ...] = ("M2", "M3", "M4", "potential")
 
 
-@dataclass(frozen=True)
-class TermPlan:
-    """One selected component: the mask index, its bound arguments, and its gate."""
-
-    component: str
-    index: int
-    args: tuple[str, ...]  # role names (failure binding) or entity names (task binding)
-    from_roles: bool
-    gate: ir.Expr | None = None
-    gate_stage_rule: str | None = None  # "grasp, transport" or "*" - which rule matched
-    key: str | None = None  # "place[can_1,trash_can]" when a component has several terms
-
-    @property
-    def name(self) -> str:
-        """The term's name in reward outputs and logs: the component, unless it repeats."""
-        return self.key or self.component
-
-    def to_json(self, roles: Mapping[str, RoleResult]) -> dict:
-        return {
-            "component": self.component,
-            "name": self.name,
-            "index": self.index,
-            "args": list(self.args),
-            "entities": [entity_of(a, roles, self.from_roles) for a in self.args],
-            "gate": _expr_text(self.gate) if self.gate is not None else None,
-            "gate_rule": self.gate_stage_rule,
-        }
-
-
-@dataclass(frozen=True)
-class Plan:
-    """Everything the compiler decided; enough to build the reward and print the trace."""
-
-    task: str
-    failure: str
-    stage: str
-    variant: str
-    gamma: float
-    mask: tuple[int, ...]
-    components: tuple[str, ...]
-    labels: dict[str, tuple[str, ...]]
-    pool: tuple[str, ...]
-    roles: dict[str, RoleResult]
-    terms: tuple[TermPlan, ...]
-    regularization: dict[str, float]
-    confidence: float
-    notes: tuple[str, ...] = ()
-    fingerprint: str = ""
-
-    @property
-    def deferred(self) -> tuple[str, ...]:
-        return tuple(n for n, r in self.roles.items() if r.status == "deferred")
-
-    def to_json(self) -> dict:
-        return {
-            "task": self.task,
-            "failure": self.failure,
-            "stage": self.stage,
-            "variant": self.variant,
-            "confidence": self.confidence,
-            "mask": list(self.mask),
-            "components": list(self.components),
-            "labels": {k: list(v) for k, v in self.labels.items()},
-            "pool": list(self.pool),
-            "roles": {n: r.to_json() for n, r in self.roles.items()},
-            "terms": [t.to_json(self.roles) for t in self.terms],
-            "regularization": dict(self.regularization),
-            "notes": list(self.notes),
-            "formula": formula(self),
-            "fingerprint": self.fingerprint,
-        }
-
-
-@dataclass(frozen=True)
-class CheckResult:
-    """The outcome of checking one descriptor: accepted with a plan, or rejected."""
-
-    plan: Plan | None
-    rejection: Rejection | None
-    descriptor: Descriptor | None = None
-    bindings: tuple[dict, ...] | None = None  # the roles a given trigger state settles
-
-    @property
-    def accepted(self) -> bool:
-        return self.plan is not None
-
-    def to_json(self) -> dict:
-        out: dict[str, Any] = {"accepted": self.accepted}
-        if self.plan is not None:
-            out["plan"] = self.plan.to_json()
-        if self.bindings is not None:
-            out["bindings"] = [dict(b) for b in self.bindings]
-        if self.rejection is not None:
-            out["task"] = self.rejection.task
-            out["reasons"] = [r.model_dump(mode="json") for r in self.rejection.reasons]
-        return out
-
-
-def entity_of(arg: str, roles: Mapping[str, RoleResult], from_roles: bool) -> str | list[str]:
-    if not from_roles:
-        return arg
-    r = roles.get(arg)
-    if r is None:
-        return arg
-    return r.value if r.value is not None else list(r.candidates)
-
-
-def _expr_text(expr: ir.Expr) -> str:
-    from recospec.lang.fmt.expr import expr as format_expr
-
-    return format_expr(expr)
-
-
 # ---- the vocabulary of a task (cached per spec) -----------------------------------------------
-
-
-@dataclass
-class Vocabulary:
-    failures: dict[str, str] = field(default_factory=dict)  # normalized label -> failure name
-    stages: dict[str, str] = field(default_factory=dict)
-    entities: dict[str, tuple[str, ...]] = field(default_factory=dict)  # label -> entities
-    names: dict[str, tuple[str, ...]] = field(default_factory=dict)  # exact name -> entities
-    order: dict[str, int] = field(default_factory=dict)
-
-
-def _add(table: dict, label: str, value) -> None:
-    key = normalize_label(label)
-    if key and key not in table:
-        table[key] = value
-
-
-def build_vocabulary(task: ir.TaskDecl) -> Vocabulary:
-    v = Vocabulary()
-    for f in task.failures:
-        _add(v.failures, f.name, f.name)
-    for f in task.failures:
-        for a in f.aliases:
-            _add(v.failures, a, f.name)
-    for s in task.stages:
-        _add(v.stages, s.name, s.name)
-    for s in task.stages:
-        for a in s.aliases:
-            _add(v.stages, a, s.name)
-    labels: dict[str, list[str]] = {}
-
-    def add_entities(label: str, entities: tuple[str, ...]):
-        key = normalize_label(label)
-        if not key:
-            return
-        bucket = labels.setdefault(key, [])
-        bucket.extend(e for e in entities if e not in bucket)
-
-    for e in task.entities:
-        v.names[e.name] = (e.name,)
-        add_entities(e.name, (e.name,))
-        for a in e.aliases:
-            add_entities(a, (e.name,))
-    for c in task.classes:
-        v.names[c.name] = c.instances
-        add_entities(c.name, c.instances)
-        for a in c.aliases:
-            add_entities(a, c.instances)
-        for inst in c.instances:
-            v.names[inst] = (inst,)
-            add_entities(inst, (inst,))
-    v.entities = {k: tuple(vs) for k, vs in labels.items()}
-    # the pool's canonical order: declaration order in the source (classes expand in place)
-    v.order = {name: i for i, name in enumerate(_declaration_order(task))}
-    return v
-
-
-def _declaration_order(task: ir.TaskDecl) -> list[str]:
-    items: list[tuple[int, int, list[str]]] = []
-    for e in task.entities:
-        items.append((e.span.line if e.span else 0, e.span.column if e.span else 0, [e.name]))
-    for c in task.classes:
-        items.append((c.span.line if c.span else 0, c.span.column if c.span else 0, list(c.instances)))
-    items.sort(key=lambda t: (t[0], t[1]))
-    return [name for _, _, names in items for name in names]
-
-
-@by_identity(maxsize=256)
-def vocabulary(task: ir.TaskDecl) -> Vocabulary:
-    return build_vocabulary(task)
 
 
 # ---- Algorithm 1 ------------------------------------------------------------------------------
@@ -308,7 +125,7 @@ class _Compilation:
             confidence=self.desc.confidence,
             notes=tuple(self.notes),
         )
-        plan = _with_fingerprint(self.spec, plan)
+        plan = with_fingerprint(self.spec, plan)
         return CheckResult(plan, None, self.desc)
 
     # step 0: the task
@@ -594,60 +411,3 @@ def _role_hint(failure: ir.FailureDecl, role_name: str, result: RoleResult | Non
 # ---- fingerprint and formula ------------------------------------------------------------------
 
 
-@by_identity(maxsize=64)
-def spec_fingerprint(spec: ir.Spec) -> str:
-    """Stable hash of the spec's meaning: spans, file paths and formatting do not count."""
-    skip = frozenset({"span", "path", "root"})  # where a spec lives is not what it means
-    return _stable_hash(ir.strip_spans(spec, skip), lambda: ir.digest(spec, skip=skip))
-
-
-def _stable_hash(data, deep_fallback) -> str:
-    """SHA-256 of canonical JSON; for data too deep for the JSON encoder, an iterative digest."""
-    try:
-        return hashlib.sha256(json.dumps(data, sort_keys=True).encode()).hexdigest()
-    except RecursionError:
-        return deep_fallback()
-
-
-def _with_fingerprint(spec: ir.Spec, plan: Plan) -> Plan:
-    payload = {
-        "spec": spec_fingerprint(spec),
-        "task": plan.task,
-        "failure": plan.failure,
-        "stage": plan.stage,
-        "variant": plan.variant,
-        "gamma": plan.gamma if plan.variant == "potential" else None,
-        "mask": list(plan.mask),
-        "roles": {n: [r.status, r.value, list(r.candidates)] for n, r in sorted(plan.roles.items())},
-        "terms": [
-            [t.component, t.index, list(t.args), t.from_roles,
-             ir.strip_spans(t.gate) if t.gate is not None else None]
-            + ([t.key] if t.key is not None else [])  # M3/M4 fingerprints stay as they were
-            for t in plan.terms
-        ],
-    }
-    digest = _stable_hash(payload, lambda: ir.digest(payload))
-    from dataclasses import replace
-
-    return replace(plan, fingerprint=digest[:32])
-
-
-def formula(plan: Plan) -> str:
-    """The reward in the paper's notation, e.g. ``R = g_place(s)·Δφ_place(can_1, trash_can) − Ω``."""
-    parts = []
-    for t in plan.terms:
-        ents = ", ".join(_show(entity_of(a, plan.roles, t.from_roles)) for a in t.args)
-        if plan.variant == "potential":
-            g = "g" if t.gate is not None else ""
-            parts.append(f"γ·{g}φ_{t.component}(s′; {ents}) − {g}φ_{t.component}(s; {ents})")
-        else:
-            gate = f"g_{t.component}(s)·" if t.gate is not None else ""
-            parts.append(f"{gate}Δφ_{t.component}({ents})")
-    body = " + ".join(parts) if parts else "0"
-    return f"R = {body} − Ω(a_r)"
-
-
-def _show(e) -> str:
-    if isinstance(e, list):
-        return "{" + "|".join(e) + "}"
-    return str(e)

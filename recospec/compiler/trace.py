@@ -9,7 +9,7 @@ from __future__ import annotations
 
 from typing import Any
 
-from recospec.compiler.algorithm import CheckResult, Plan, entity_of, formula
+from recospec.compiler.plan import CheckResult, Plan, entity_of, formula
 
 
 def _show_entities(value) -> str:

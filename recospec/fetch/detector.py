@@ -46,7 +46,7 @@ from typing import Any
 
 import numpy as np
 
-from recospec.compiler.algorithm import vocabulary
+from recospec.compiler.vocabulary import vocabulary
 from recospec.engine.backends import SCALAR
 from recospec.engine.closures import Grounder
 from recospec.engine.entities import task_entities

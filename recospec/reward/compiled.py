@@ -9,15 +9,15 @@ with the array backend (bit-identical, see runtime.py). ``reset(trigger_state)``
 
 from __future__ import annotations
 
-import functools
 from collections.abc import Mapping
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 
-from recospec.compiler.algorithm import Plan, vocabulary
+from recospec.compiler.plan import Plan
 from recospec.compiler.roles import RoleSolver, needed_roles
+from recospec.compiler.vocabulary import vocabulary
 from recospec.descriptor.rejection import Reason, Rejection
 from recospec.engine.backends import ARRAY, SCALAR
 from recospec.engine.bound import Bound, GroundingError
@@ -35,56 +35,8 @@ from recospec.engine.state import (
 from recospec.errors import DescriptorError, StateError
 from recospec.lang import ir
 from recospec.lang.analysis import reads_state
-
-PENALTIES = ("residual", "smoothness", "action_delta", "sign_flip")
-_TERM_FIELDS = ("phi", "next_phi", "delta", "gate", "contribution")
-
-
-@dataclass
-class TermValue:
-    """One term of one evaluation: potentials before/after, gate, and what it added."""
-
-    phi: Any
-    next_phi: Any
-    delta: Any
-    gate: Any
-    contribution: Any
-
-
-@dataclass
-class RewardOutput:
-    total: Any
-    terms: dict[str, TermValue] = field(default_factory=dict)
-    penalties: dict[str, Any] = field(default_factory=dict)
-
-    def as_info(self, prefix: str = "reco") -> dict[str, Any]:
-        """Flat keys for a Gymnasium ``info`` dict (and TensorBoard)."""
-        info: dict[str, Any] = {_info_key(prefix, "total"): self.total}
-        for name, t in self.terms.items():
-            info[_info_key(prefix, "term", name, "delta")] = t.delta
-            info[_info_key(prefix, "term", name, "gate")] = t.gate
-            info[_info_key(prefix, "term", name, "contribution")] = t.contribution
-        for name, value in self.penalties.items():
-            info[_info_key(prefix, "penalty", name)] = value
-        return info
-
-    def to_json(self) -> dict:
-        def plain(x):
-            return x.tolist() if isinstance(x, np.ndarray) else x
-
-        return {
-            "total": plain(self.total),
-            "terms": {
-                n: {k: plain(getattr(t, k)) for k in ("phi", "next_phi", "delta", "gate", "contribution")}
-                for n, t in self.terms.items()
-            },
-            "penalties": {k: plain(v) for k, v in self.penalties.items()},
-        }
-
-
-@functools.lru_cache(maxsize=4096)
-def _info_key(*parts: str) -> str:
-    return "/".join(parts)
+from recospec.reward.output import TERM_FIELDS, RewardOutput, TermValue
+from recospec.reward.penalties import ActionPenalties
 
 
 @dataclass
@@ -134,10 +86,7 @@ class CompiledReward:
         self.gamma = plan.gamma
         self.fingerprint = plan.fingerprint
         reg = plan.regularization
-        self.lambda1 = float(reg.get("lambda1", 0.0))
-        self.lambda2 = float(reg.get("lambda2", 0.0))
-        self.action_delta = float(reg.get("action_delta", 0.0))
-        self.sign_flip = float(reg.get("sign_flip", 0.0))
+        self.penalties = ActionPenalties(reg)
         failure = self.task.failure(plan.failure)
         self._failure = failure
         self._fixed = {n: r.value for n, r in plan.roles.items() if r.status == "resolved"}
@@ -156,7 +105,6 @@ class CompiledReward:
         self._batched: bool | None = None
         self._trigger: Mapping | None = None
         self._stream: Any = None  # step(): the last state (or its view and potentials)
-        self._prev_action: np.ndarray | None = None
         self._needs_trigger = any(b.slots for b in self._probes) or bool(plan.deferred)
         self._ready = False
         if not self._needs_trigger:
@@ -236,13 +184,13 @@ class CompiledReward:
             raise DescriptorError(Rejection(reasons=tuple(reasons), task=self.plan.task))
         return {n: r.value for n, r in result.roles.items()} | self._fixed
 
-    def _install(self, trigger_state: Mapping | None) -> None:
+    def _install(self, trigger_state: Mapping | None, *, keep_history: bool = False) -> None:
         if trigger_state is None:
             bundle = _Bundle(self.spec, self.task, self.plan, self._fixed, SCALAR)
             self._groups = [(None, bundle)]
             self._batched = None
             self._stream = None
-            self._prev_action = None
+            self.penalties.reset()
             self._ready = True
             return
         batched = is_batched(trigger_state)
@@ -272,7 +220,8 @@ class CompiledReward:
         self._batched = batched
         self._trigger = trigger_state if batched else None
         self._stream = trigger_state
-        self._prev_action = None
+        if not keep_history:
+            self.penalties.reset()
         self._ready = True
 
     def _check_filters_batched(self, trigger_state: Mapping) -> None:
@@ -351,7 +300,7 @@ class CompiledReward:
                 contribution = gate * (nphi - phi)
             terms[t.name] = TermValue(phi, nphi, nphi - phi, gate, contribution)
             total += contribution
-        penalties = self._penalties(action, batched=False)
+        penalties = self.penalties(action, batched=False)
         for value in penalties.values():
             total -= value
         return RewardOutput(total=ops.sanitize(total), terms=terms, penalties=penalties)
@@ -384,7 +333,7 @@ class CompiledReward:
         potential = self.variant == "potential"
         ops = ARRAY
         names = [t.name for t in self.plan.terms]
-        fields: dict[str, dict[str, np.ndarray]] = {k: {} for k in _TERM_FIELDS}
+        fields: dict[str, dict[str, np.ndarray]] = {k: {} for k in TERM_FIELDS}
         total = np.zeros(n)
         for index, bundle in self._groups:
             if bundle.backend is not ARRAY:
@@ -414,63 +363,11 @@ class CompiledReward:
                 total = sub_total
             else:
                 total[index] = sub_total
-        terms = {nm: TermValue(*(fields[k][nm] for k in _TERM_FIELDS)) for nm in names}
-        penalties = self._penalties(action, batched=True, n=n)
+        terms = {nm: TermValue(*(fields[k][nm] for k in TERM_FIELDS)) for nm in names}
+        penalties = self.penalties(action, batched=True, n=n)
         for value in penalties.values():
             total = total - value
         return RewardOutput(total=ops.sanitize(total), terms=terms, penalties=penalties)
-
-    def _penalties(self, action, *, batched: bool, n: int | None = None) -> dict[str, Any]:
-        if action is None:
-            return {}
-        a = np.asarray(action, dtype=np.float64)
-        expected_ndim = 2 if batched else 1
-        if a.ndim != expected_ndim or (batched and a.shape[0] != n):
-            want = f"({n}, A)" if batched else "(A,)"
-            raise StateError(f"expected a residual action of shape {want}, found {a.shape}")
-        prev = self._prev_action
-        if prev is None or prev.shape != a.shape:
-            prev = np.zeros_like(a)
-        self._prev_action = a.copy()
-        if batched:
-            return self._penalties_batch(a, prev)
-        sq = d2 = d1 = 0.0
-        flips = 0
-        for x, p in zip(a.tolist(), prev.tolist()):
-            sq += x * x
-            d = x - p
-            d2 += d * d
-            d1 += abs(d)
-            flips += 1 if x * p < 0 else 0
-        s = SCALAR.sanitize
-        return {
-            "residual": s(self.lambda1 * sq),
-            "smoothness": s(self.lambda2 * d2),
-            "action_delta": s(self.action_delta * d1),
-            "sign_flip": s(self.sign_flip * flips),
-        }
-
-    def _penalties_batch(self, a: np.ndarray, prev: np.ndarray) -> dict[str, Any]:
-        n, dims = a.shape
-        sq = np.zeros(n)
-        d2 = np.zeros(n)
-        d1 = np.zeros(n)
-        flips = np.zeros(n)
-        columns, prev_columns = np.ascontiguousarray(a.T), np.ascontiguousarray(prev.T)
-        for i in range(dims):  # summed in the same order as the scalar path
-            x, p = columns[i], prev_columns[i]
-            d = x - p
-            sq = sq + x * x
-            d2 = d2 + d * d
-            d1 = d1 + np.abs(d)
-            flips = flips + (x * p < 0)
-        s = ARRAY.sanitize
-        return {
-            "residual": s(self.lambda1 * sq),
-            "smoothness": s(self.lambda2 * d2),
-            "action_delta": s(self.action_delta * d1),
-            "sign_flip": s(self.sign_flip * flips),
-        }
 
     def reset_rows(self, rows, trigger_state: Mapping) -> None:
         """Re-trigger some rows of a batched reward (sub-envs of a vector env that reset).
@@ -482,12 +379,8 @@ class CompiledReward:
         if not self._batched or self._trigger is None:
             raise StateError("expected a batched reward reset with a batch, found a single one")
         rows = np.asarray(rows, dtype=np.intp)
-        prev = self._prev_action
         merged = merge_rows(self._trigger, trigger_state, rows)
         stream = self._stream
-        self._install(merged)
+        self._install(merged, keep_history=True)
         self._stream = merge_rows(stream, trigger_state, rows) if isinstance(stream, Mapping) else stream
-        if prev is not None:
-            prev = prev.copy()
-            prev[rows] = 0.0
-            self._prev_action = prev
+        self.penalties.reset_rows(rows)

@@ -12,8 +12,8 @@ from __future__ import annotations
 from collections.abc import Mapping
 from typing import Any
 
-from recospec.compiler.algorithm import CheckResult
 from recospec.compiler.algorithm import check as check_static
+from recospec.compiler.plan import CheckResult
 from recospec.errors import DescriptorError
 from recospec.lang import ir
 from recospec.reward.compiled import CompiledReward

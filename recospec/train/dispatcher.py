@@ -54,7 +54,7 @@ class Dispatcher:
             raise UsageError(f"expected a monitoring interval >= 1, found {interval}")
         if not (0.0 <= threshold <= 1.0):
             raise UsageError(f"expected a deployment threshold in [0, 1], found {threshold}")
-        from recospec.compiler.algorithm import vocabulary
+        from recospec.compiler.vocabulary import vocabulary
 
         self.vocab = vocabulary(task).failures
         self.policies = dict(policies)

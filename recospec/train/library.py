@@ -153,7 +153,7 @@ class PolicyLibrary:
 
     def verify(self, entry: Entry, spec) -> None:
         """Raise :class:`FingerprintMismatch` unless ``entry`` was trained on ``spec``'s reward."""
-        from recospec.compiler.algorithm import spec_fingerprint
+        from recospec.compiler.fingerprint import spec_fingerprint
         from recospec.train.descriptors import compile_reward
 
         problems = []

@@ -157,7 +157,7 @@ def train(config: TrainConfig, *, base: str = DEFAULT_BASE, env_fn: Callable | N
 
 def run_record(config: TrainConfig, spec, reward, base: str) -> dict[str, Any]:
     """What a checkpoint must match to be resumed: the reward, the learner, its settings."""
-    from recospec.compiler.algorithm import spec_fingerprint
+    from recospec.compiler.fingerprint import spec_fingerprint
 
     return {"spec_fingerprint": spec_fingerprint(spec), "reward_fingerprint": reward.fingerprint,
             "algo": config.algo, "preset": config.preset,
@@ -187,7 +187,7 @@ def _train_locked(config: TrainConfig, library: PolicyLibrary, spec, reward, *, 
     from stable_baselines3.common.callbacks import CallbackList
     from stable_baselines3.common.vec_env import DummyVecEnv, VecNormalize
 
-    from recospec.compiler.algorithm import spec_fingerprint
+    from recospec.compiler.fingerprint import spec_fingerprint
     from recospec.train import checkpoint
     from recospec.train.actor import learner_class
     from recospec.train.callbacks import CheckpointCallback, ProgressCallback, RewardTermsCallback

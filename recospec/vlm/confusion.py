@@ -165,6 +165,6 @@ def predicted_failure(task, descriptor: Mapping[str, Any] | None) -> str | None:
     label = descriptor.get("failure") if isinstance(descriptor, Mapping) else None
     if not isinstance(label, str):
         return None
-    from recospec.compiler.algorithm import vocabulary
+    from recospec.compiler.vocabulary import vocabulary
 
     return vocabulary(task).failures.get(normalize_label(label))

@@ -29,7 +29,8 @@ import logging
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Any, Literal
 
-from recospec.compiler.algorithm import VARIANTS, CheckResult
+from recospec.compiler.algorithm import VARIANTS
+from recospec.compiler.plan import CheckResult
 from recospec.errors import UsageError
 from recospec.reward.settle import check
 from recospec.vlm import prompt

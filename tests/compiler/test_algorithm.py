@@ -327,7 +327,7 @@ def test_a_schema_error_does_not_hide_the_other_reasons():
 def test_fingerprint_of_a_very_deep_spec(tmp_path):
     src = tmp_path / "deep.reco"
     src.write_text('import "stdlib.reco"\ngate deep(o: object) = ' + " + ".join(["1"] * 3000) + " > 0\n")
-    from recospec.compiler.algorithm import spec_fingerprint
+    from recospec.compiler.fingerprint import spec_fingerprint
 
     assert len(spec_fingerprint(load_spec(src))) == 64
 

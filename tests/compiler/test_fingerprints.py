@@ -12,7 +12,7 @@ import os
 
 from states import ROOT, plan_of, spec_of
 
-from recospec.compiler.algorithm import spec_fingerprint
+from recospec.compiler.fingerprint import spec_fingerprint
 
 GOLDEN = ROOT / "tests/golden/fingerprints.json"
 DESCRIPTORS = {

@@ -9,15 +9,8 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from recospec.descriptor.reading import (
-    FIELDS,
-    MAX_BYTES,
-    MAX_DEPTH,
-    REQUIRED,
-    Descriptor,
-    read_descriptor,
-    read_descriptor_lines,
-)
+from recospec.descriptor.limits import FIELDS, MAX_BYTES, MAX_DEPTH, REQUIRED
+from recospec.descriptor.reading import Descriptor, read_descriptor, read_descriptor_lines
 
 GOOD = {
     "task": "sorting_vegetables",

@@ -18,8 +18,8 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from recospec.cli import main
-from recospec.descriptor.reading import VALIDATION_SCHEMA, read_descriptor, task_output_schema
-from recospec.descriptor.schema import entity_labels
+from recospec.descriptor.reading import read_descriptor
+from recospec.descriptor.schema import VALIDATION_SCHEMA, entity_labels, task_output_schema
 from recospec.lang.loader import load, shipped_specs_dir
 
 try:

@@ -8,13 +8,13 @@ keywords are the grammar's own terminals.
 from __future__ import annotations
 
 import pytest
+from states import ROOT, spec_of
 
 from recospec.engine.builtins import IMPLEMENTATIONS
 from recospec.lang import ir
 from recospec.lang.analysis import reads_state
 from recospec.lang.builtins import BUILTINS, IMPLICIT_GRIPPER, STATE_BUILTINS
 from recospec.lang.parser import expression_words, get_parser, keywords
-from states import ROOT, spec_of
 
 
 def test_every_builtin_has_an_implementation_and_nothing_else_does():

@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 import recospec
-from recospec.compiler.algorithm import vocabulary
+from recospec.compiler.vocabulary import vocabulary
 from recospec.errors import UsageError
 from recospec.fetch.detector import PAPER_ACCURACY, RELATED, ConfusionModel, SimStateDetector
 from recospec.fetch.failures import FAILURES

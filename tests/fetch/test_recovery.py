@@ -17,7 +17,7 @@ import pytest
 
 import recospec
 import recospec.fetch
-from recospec.compiler.algorithm import vocabulary
+from recospec.compiler.vocabulary import vocabulary
 from recospec.fetch.detector import SimStateDetector
 from recospec.fetch.failures import FAILURES
 from recospec.fetch.recovery import ScriptedRecovery

@@ -18,7 +18,8 @@ from recospec.lang import ir
 from recospec.lang.fmt import FormatError, format_module, format_text, ir_equal
 from recospec.lang.fmt.comments import scan
 from recospec.lang.fmt.expr import NUMBER_RE, number, string
-from recospec.lang.lower import decode_string, parse_module
+from recospec.lang.lower import parse_module
+from recospec.lang.lower_expr import decode_string
 
 ROOT = Path(__file__).resolve().parents[2]
 SPEC_FILES = sorted((ROOT / "specs").glob("*.reco")) + sorted((ROOT / "examples").rglob("*.reco"))

@@ -53,13 +53,13 @@ def test_action_is_eq1_and_penalties_read_the_residual():
         a_r = rng.uniform(-2, 2, 4)  # outside [-1, 1]: clipped before it is scaled and penalized
         _, r, _, _, info = env.step(a_r)
         clipped = np.clip(a_r, -1, 1)
-        assert info["reco/penalty/residual"] == pytest.approx(reward.lambda1 * np.sum(clipped**2))
+        assert info["reco/penalty/residual"] == pytest.approx(reward.penalties.lambda1 * np.sum(clipped**2))
         assert info["reco/penalty/smoothness"] == pytest.approx(
-            reward.lambda2 * np.sum((clipped - prev) ** 2))
+            reward.penalties.lambda2 * np.sum((clipped - prev) ** 2))
         assert info["reco/penalty/action_delta"] == pytest.approx(
-            reward.action_delta * np.sum(np.abs(clipped - prev)))
+            reward.penalties.action_delta * np.sum(np.abs(clipped - prev)))
         assert info["reco/penalty/sign_flip"] == pytest.approx(
-            reward.sign_flip * np.sum(clipped * prev < 0))
+            reward.penalties.sign_flip * np.sum(clipped * prev < 0))
         terms = sum(v for k, v in info.items() if k.endswith("/contribution"))
         penalties = sum(v for k, v in info.items() if k.startswith("reco/penalty/"))
         assert r == pytest.approx(terms - penalties)

@@ -14,7 +14,8 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from recospec.compiler.algorithm import CheckResult, check
+from recospec.compiler.algorithm import check
+from recospec.compiler.plan import CheckResult
 from recospec.descriptor.reading import read_descriptor_lines
 from recospec.descriptor.rejection import Reason, Rejection
 from recospec.errors import RecoError, SpecError, UsageError

@@ -27,7 +27,7 @@ def run(args: argparse.Namespace) -> int:
     if not args.descriptor or not args.trace:
         raise UsageError("expected --descriptor FILE and --trace FILE")
     from recospec.cli.commands._common import Outcome, Session
-    from recospec.compiler.algorithm import CheckResult
+    from recospec.compiler.plan import CheckResult
     from recospec.errors import DescriptorError
     from recospec.reward.compiled import CompiledReward
     from recospec.reward.trajectory import evaluate, read_trajectory

@@ -9,13 +9,12 @@ gate or def it uses) with no gripper entity, or with several, could never be bou
 from __future__ import annotations
 
 from recospec.lang import ir
-from recospec.lang.diagnostics import Diagnostic
 from recospec.lang.builtins import IMPLICIT_GRIPPER
+from recospec.lang.diagnostics import Diagnostic
 from recospec.lang.lint.callgraph import builtin_users, call_graph, reachable
 from recospec.lang.lint.report import error, names_text
 from recospec.lang.lint.sites import all_tasks, task_roots, task_sites
 from recospec.lang.lint.walk import calls
-
 
 # the codes this rule emits, with their level (docs/diagnostics.md)
 CODES = {"implicit-gripper": "error"}

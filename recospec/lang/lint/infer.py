@@ -1,8 +1,8 @@
 """Type inference over one expression in its scope, reporting every problem it meets.
 
 One walk finds several kinds of problem (an unknown name, a call with the wrong number of
-arguments, a bool where a number belongs, ...); each rule module in ``checks/`` keeps the codes
-it owns from :func:`expression_diagnostics`. The rules stay one per module, the walk happens in
+arguments, a bool where a number belongs, ...); each lint rule keeps the codes it owns from
+:func:`expression_diagnostics`. The rules stay one per module, the walk happens in
 one place, and an expression that fails to check has type ``UNKNOWN`` so enclosing expressions
 do not report it again.
 """
@@ -13,7 +13,7 @@ from recospec.lang import ir
 from recospec.lang.builtins import BUILTINS, Builtin
 from recospec.lang.diagnostics import Diagnostic
 from recospec.lang.lint.callgraph import at_trigger_users
-from recospec.lang.lint.report import did_you_mean, error
+from recospec.lang.lint.report import did_you_mean, error, ordinal
 from recospec.lang.lint.scopes import Scope, Symbol
 from recospec.lang.lint.sites import expression_sites
 from recospec.lang.memo import by_identity
@@ -32,13 +32,6 @@ from recospec.lang.typesys import (
     slot_accepts,
     value_type,
 )
-
-_ORDINALS = ("first", "second", "third", "fourth", "fifth", "sixth")
-
-
-def ordinal(i: int) -> str:
-    return _ORDINALS[i] if i < len(_ORDINALS) else f"#{i + 1}"
-
 
 @by_identity(maxsize=8)
 def expression_diagnostics(spec: ir.Spec) -> tuple[Diagnostic, ...]:
@@ -443,12 +436,7 @@ class ExprChecker:
         if sym is not None and sym.origin in ("entity", "instance"):
             hint = f"'{e.domain}' is an entity; quantifiers range over a class's instances"
         classes = ", ".join(scope.classes) or "none declared"
-        self.report(
-            "undefined-class",
-            f"expected a class ({classes}), found '{e.domain}'",
-            e,
-            hint,
-        )
+        self.report("undefined-class", f"expected a class ({classes}), found '{e.domain}'", e, hint)
 
 
 _AT_TRIGGER_HINT = (

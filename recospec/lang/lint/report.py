@@ -32,3 +32,10 @@ def did_you_mean(name: str, candidates: Iterable[str]) -> str | None:
 def names_text(names: Iterable[str]) -> str:
     names = list(names)
     return ", ".join(names) if names else "none"
+
+
+_ORDINALS = ("first", "second", "third", "fourth", "fifth", "sixth")
+
+
+def ordinal(i: int) -> str:
+    return _ORDINALS[i] if i < len(_ORDINALS) else f"#{i + 1}"

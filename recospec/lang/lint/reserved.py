@@ -13,7 +13,6 @@ from recospec.lang.lint.report import error
 from recospec.lang.lint.sites import all_tasks
 from recospec.lang.parser import expression_words
 
-
 # the codes this rule emits, with their level (docs/diagnostics.md)
 CODES = {"reserved-name": "error"}
 
