@@ -287,25 +287,16 @@ class RoleSolver:
         return {r.name: results[r.name] for r in roles}
 
     def _cause(self, role: ir.RoleDecl, base: list[str]) -> tuple[str, str]:
-        if not base:
-            return "no_candidates", self._why_unfilled(role, base, ())
-        if role.where is not None:
-            return "filtered", (
-                f"no pool entity of kind {' | '.join(k.name for k in role.kinds)} satisfies its "
-                f"filter (candidates: {', '.join(base)})"
-            )
-        return "taken", "every candidate is already taken by another role"
-
-    def _why_unfilled(self, role: ir.RoleDecl, base: list[str], blocked: tuple[str, ...]) -> str:
         kinds = " | ".join(k.name for k in role.kinds)
-        if blocked:
-            return f"none: role '{blocked[0]}' before it could not be filled"
         if not base:
             src = f" from '{role.source.name}'" if role.source else ""
-            return f"no entity of kind {kinds}{src} in the pool"
+            return "no_candidates", f"no entity of kind {kinds}{src} in the pool"
         if role.where is not None:
-            return "no candidate satisfies its filter"
-        return "every candidate is already taken by another role"
+            return "filtered", (
+                f"no pool entity of kind {kinds} satisfies its filter (candidates: "
+                f"{', '.join(base)})"
+            )
+        return "taken", "every candidate is already taken by another role"
 
     def _choose(self, roles: list[ir.RoleDecl], assignments: list[dict[str, str]],
                 state: Mapping) -> list[dict[str, str]]:

@@ -20,25 +20,17 @@ from typing import Any, Protocol, runtime_checkable
 
 import numpy as np
 
+from recospec.engine.requirements import Requirements
+
 CHANNELS = ("pos", "angle", "grasp", "contact", "touched")
 
 
-class Requirements(Protocol):
-    """What a compiled reward reads (``CompiledReward.requirements``): channel -> entities.
-
-    The runtime reads ``touched(e)`` as ``contact(gripper, e)``, so its requirements have no
-    ``touched`` channel; adapters read it with :func:`required` and serve it when present.
-    """
-
-    pos: tuple[str, ...]
-    angle: tuple[str, ...]
-    grasp: tuple[tuple[str, str], ...]
-    contact: tuple[tuple[str, str], ...]
-    entities: tuple[str, ...]
-
-
 def required(requirements: Requirements, channel: str) -> tuple:
-    """The entities (or pairs) ``requirements`` lists for ``channel``; () when it has none."""
+    """The entities (or pairs) ``requirements`` lists for ``channel``; () when it has none.
+
+    A compiled reward reads ``touched(e)`` as ``contact(gripper, e)``, so its requirements have
+    no ``touched`` channel; adapters serve ``touched`` when a caller lists it.
+    """
     return tuple(getattr(requirements, channel, ()))
 
 

@@ -15,8 +15,9 @@ from typing import Any
 
 import numpy as np
 
+from recospec.engine.requirements import Requirements
 from recospec.errors import BindError, UsageError
-from recospec.gym.adapter import Requirements, empty_state, required
+from recospec.gym.adapter import empty_state, required
 
 Index = int | slice | tuple[int, int]
 ObsFn = Callable[[Mapping[str, Any]], Any]

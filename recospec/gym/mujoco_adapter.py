@@ -21,8 +21,9 @@ from typing import Any
 import mujoco
 import numpy as np
 
+from recospec.engine.requirements import Requirements
 from recospec.errors import BindError, UsageError
-from recospec.gym.adapter import Requirements, empty_state, required
+from recospec.gym.adapter import empty_state, required
 from recospec.gym.contact_table import ContactTable, geoms_of_bodies, opposed, subtree_bodies
 
 ObjType = str  # "body" | "site" | "joint" | "geom"

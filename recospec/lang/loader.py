@@ -13,7 +13,7 @@ from pathlib import Path
 
 from recospec.errors import RecoSyntaxError, SpecError
 from recospec.lang import cache, ir
-from recospec.lang.diagnostics import Diagnostic, SourceSpan, has_errors
+from recospec.lang.diagnostics import Diagnostic, has_errors
 from recospec.lang.shipped import shipped_specs_dir
 from recospec.lang.sources import read_source
 
@@ -179,7 +179,3 @@ class _Loader:
             except OSError:
                 continue
         return None
-
-
-def span_of(file: str) -> SourceSpan:
-    return SourceSpan(file=file, line=1, column=1)

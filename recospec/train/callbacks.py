@@ -3,7 +3,7 @@
 - :class:`RewardTermsCallback` averages every ``reco/...`` value the reward wrapper puts in
   ``info`` (each term's delta, gate and contribution, each penalty, the total) and the episode
   Q-score, and records them in SB3's logger, so TensorBoard shows one curve per term.
-- :class:`CheckpointCallback` saves a complete checkpoint (recospec/train/checkpoint.py) at the
+- :class:`ResumableCheckpoint` saves a complete checkpoint (recospec/train/checkpoint.py) at the
   first rollout start after each ``every`` env steps. A rollout start comes after the previous
   update and before new data, so nothing half-collected is lost: a kill costs at most one
   interval (plus the rollout in flight).
@@ -39,7 +39,7 @@ class RewardTermsCallback(BaseCallback):
         return True
 
 
-class CheckpointCallback(BaseCallback):
+class ResumableCheckpoint(BaseCallback):
     def __init__(self, folder: Path, every: int, meta: Callable[[], dict], venv=None):
         super().__init__()
         self.folder = Path(folder)

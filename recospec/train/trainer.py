@@ -190,7 +190,7 @@ def _train_locked(config: TrainConfig, library: PolicyLibrary, spec, reward, *, 
     from recospec.compiler.fingerprint import spec_fingerprint
     from recospec.train import checkpoint
     from recospec.train.actor import learner_class
-    from recospec.train.callbacks import CheckpointCallback, ProgressCallback, RewardTermsCallback
+    from recospec.train.callbacks import ProgressCallback, ResumableCheckpoint, RewardTermsCallback
     from recospec.train.descriptors import canonical_descriptor
 
     key = config.key
@@ -244,7 +244,7 @@ def _train_locked(config: TrainConfig, library: PolicyLibrary, spec, reward, *, 
         return {"config": config.to_json(), "seed": config.seed, "run": record,
                 "wall_s": wall_before + time.time() - started, "resumed_from": resumed_from}
 
-    ckpt = CheckpointCallback(ckpt_dir, config.checkpoint_every, meta, venv)
+    ckpt = ResumableCheckpoint(ckpt_dir, config.checkpoint_every, meta, venv)
     callbacks = [RewardTermsCallback(), ckpt]
     if config.progress:
         callbacks.append(ProgressCallback(config.steps, key.label(),

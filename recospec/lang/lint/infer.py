@@ -33,6 +33,7 @@ from recospec.lang.typesys import (
     value_type,
 )
 
+
 @by_identity(maxsize=8)
 def expression_diagnostics(spec: ir.Spec) -> tuple[Diagnostic, ...]:
     """Every diagnostic the type walk finds in every expression of the spec.
