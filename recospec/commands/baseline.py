@@ -26,11 +26,18 @@ def register(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--json", action="store_true", help="print the numbers as JSON")
     parser.add_argument("--no-injection", action="store_true",
                         help="turn failure injection off (the controller's own reliability)")
+    parser.add_argument("--base", default=None, metavar="MODULE:CALLABLE|openpi://HOST:PORT|FILE",
+                        help="another base policy (its failures are its own; docs/vla.md)")
 
 
 def run(args: argparse.Namespace) -> int:
     if args.trials < 1:
         print(f"recospec: error: expected --trials >= 1, found {args.trials}", file=sys.stderr)
+        return 2
+    if args.base and args.no_injection:
+        print("recospec: error: expected --no-injection only for the scripted base, found "
+              "--base too (a served base injects what its server does: the scripted server's "
+              "--inject)", file=sys.stderr)
         return 2
     try:
         from recospec.fetch.baseline import markdown, run_baseline
@@ -38,8 +45,13 @@ def run(args: argparse.Namespace) -> int:
         print(f"recospec: error: the baseline needs the simulation extra ({exc.name} is "
               "missing): pip install 'recospec[sim]'", file=sys.stderr)
         return 2
+    base = None
+    if args.base:
+        from recospec.train.trainer import base_factory
+
+        base = base_factory(args.base)  # our errors: recospec.cli prints them, exit 2
     results = run_baseline(args.task or TASKS, trials=args.trials, seed=args.seed,
-                           inject=not args.no_injection)
+                           inject=not args.no_injection, base=base)
     table = markdown(results)
     if args.out:
         Path(args.out).write_text(table, encoding="utf-8")

@@ -26,19 +26,32 @@ def register(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--out", default="recospec-demo", metavar="DIR",
                         help="output folder (default ./recospec-demo)")
     parser.add_argument("--steps", type=int, default=120, help="env steps to run (default 120)")
-    parser.add_argument("--policy", default="recovery", choices=["recovery", "base"],
+    parser.add_argument("--policy", default=None, choices=["recovery", "base"],
                         help="the scripted recovery (default) or the base policy alone")
+    parser.add_argument("--base", default=None, metavar="MODULE:CALLABLE|openpi://HOST:PORT|FILE",
+                        help="the base policy for --policy base (default the scripted one; "
+                             "implies --policy base; docs/vla.md)")
     parser.add_argument("--frames", type=int, default=8, help="frames in the strip (default 8)")
 
 
 def run(args: argparse.Namespace) -> int:
     from recospec.errors import RecoError
 
+    policy = args.policy or ("base" if args.base else "recovery")
+    if args.base and policy != "base":
+        print("recospec: error: expected --policy base with --base (the recovery is scripted), "
+              "found --policy recovery", file=sys.stderr)
+        return 2
     try:
         from recospec.fetch.demo import run_demo
 
+        base = None
+        if args.base:
+            from recospec.train.trainer import base_factory
+
+            base = base_factory(args.base)
         result = run_demo(args.task, args.failure, seed=args.seed, out=args.out,
-                          steps=args.steps, policy=args.policy, frames=args.frames)
+                          steps=args.steps, policy=policy, frames=args.frames, base=base)
     except ModuleNotFoundError as exc:
         print(f"recospec: error: the demo needs the simulation extra ({exc.name} is missing): "
               "pip install 'recospec[sim]'", file=sys.stderr)
@@ -51,7 +64,7 @@ def run(args: argparse.Namespace) -> int:
     if not result.accepted:
         print(f"the descriptor was not accepted (or no failure was seen); see {result.out}")
         return 1
-    print(f"{args.policy}: {result.steps} steps, Q-score {result.qscore_start:g} -> "
+    print(f"{policy}: {result.steps} steps, Q-score {result.qscore_start:g} -> "
           f"{result.qscore_end:g}, success {result.success}, "
           f"summed reward {result.total_reward:+.3f}")
     if result.solved_at is not None:

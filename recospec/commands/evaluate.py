@@ -36,7 +36,8 @@ def register(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--workers", type=int, default=2)
     parser.add_argument("--seed0", type=int, default=10_000, help="env seed of the first trial")
     parser.add_argument("--spec", action="append", default=[], metavar="FILE")
-    parser.add_argument("--base", default=None, metavar="MODULE:CALLABLE")
+    parser.add_argument("--base", default=None, metavar="MODULE:CALLABLE|openpi://HOST:PORT|FILE",
+                        help="the base policy the entries were trained behind (docs/vla.md)")
     parser.add_argument("--detector", default=None, metavar="MODULE:CALLABLE")
 
 
@@ -59,8 +60,9 @@ def run(args: argparse.Namespace) -> int:
 def _run(args: argparse.Namespace) -> int:
     from recospec.train import evaluation, report
     from recospec.train.library import PolicyLibrary
-    from recospec.train.trainer import DEFAULT_BASE, check_failures, load_task_spec
+    from recospec.train.trainer import DEFAULT_BASE, base_factory, check_failures, load_task_spec
 
+    base_factory(args.base or DEFAULT_BASE)  # a bad --base fails before anything runs
     spec = load_task_spec(args.task, args.spec)
     decl = spec.tasks[args.task]
     check_failures(spec, args.task, args.failure)

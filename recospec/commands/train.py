@@ -37,8 +37,9 @@ def register(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--workers", type=int, default=None, help="parallel processes")
     parser.add_argument("--spec", action="append", default=[], metavar="FILE",
                         help="a .reco spec to look the task up in (repeatable)")
-    parser.add_argument("--base", default=None, metavar="MODULE:CALLABLE",
-                        help="base-policy factory, called with the task env")
+    parser.add_argument("--base", default=None, metavar="MODULE:CALLABLE|openpi://HOST:PORT|FILE",
+                        help="base-policy factory called with the task env, or a policy server "
+                             "(openpi://HOST:PORT, or a server .toml file: docs/vla.md)")
     parser.add_argument("--xyz-scale", type=float, default=0.25)
     parser.add_argument("--gripper-scale", type=float, default=0.5,
                         help="residual scale of the gripper dimension (default 0.5, for a +-0.2 base)")
@@ -85,9 +86,10 @@ def run(args: argparse.Namespace) -> int:
     from recospec.errors import RecoError
 
     try:
-        from recospec.train.trainer import DEFAULT_BASE
+        from recospec.train.trainer import DEFAULT_BASE, base_factory
 
         base = args.base or DEFAULT_BASE
+        base_factory(base)  # a bad --base (or server file) fails before any entry starts
         configs = configs_from_args(args)
         from recospec.train.trainer import check_failures, load_task_spec
 

@@ -14,7 +14,7 @@ from __future__ import annotations
 import math
 import time
 from collections import Counter
-from collections.abc import Iterable, Mapping
+from collections.abc import Callable, Iterable, Mapping
 from dataclasses import dataclass, field
 
 TASK_ORDER = ("sorting_vegetables", "soda_can_disposal", "toolbox_organization")
@@ -32,6 +32,8 @@ class TaskBaseline:
     at_end: Counter = field(default_factory=Counter)
     steps: int = 0
     seconds: float = 0.0
+    #: the policy says what it injected (the scripted base); a remote base does not
+    injection_known: bool = True
 
     @property
     def success_rate(self) -> float:
@@ -51,12 +53,18 @@ class TaskBaseline:
                 "success_rate": self.success_rate, "stderr": self.stderr, "mean_q": self.mean_q,
                 "injected": dict(self.injected), "at_end": dict(self.at_end),
                 "clean": self.clean, "clean_successes": self.clean_successes,
-                "steps": self.steps, "seconds": self.seconds}
+                "steps": self.steps, "seconds": self.seconds,
+                "injection_known": self.injection_known}
 
 
 def run_task(task: str, trials: int = 20, seed: int = 0,
-             rates: Mapping[str, float] | None = None) -> TaskBaseline:
-    """``trials`` nominal-start episodes of ``task``'s base policy with failure injection."""
+             rates: Mapping[str, float] | None = None,
+             base: Callable | None = None) -> TaskBaseline:
+    """``trials`` nominal-start episodes of ``task``'s base policy with failure injection.
+
+    ``base``: a base-policy factory called with the unwrapped env instead of the scripted base
+    (e.g. a remote base, recospec/vla/; its failures are its own, ``rates`` does not apply).
+    """
     import gymnasium as gym
 
     from .base_policy import ScriptedBasePolicy
@@ -64,9 +72,9 @@ def run_task(task: str, trials: int = 20, seed: int = 0,
     from .registration import ENV_IDS
 
     env = gym.make(ENV_IDS[task])
-    policy = ScriptedBasePolicy(task, rates=rates)
+    policy = base(env.unwrapped) if base is not None else ScriptedBasePolicy(task, rates=rates)
     judge = SimStateDetector(task, scope="all")
-    out = TaskBaseline(task)
+    out = TaskBaseline(task, injection_known=hasattr(policy, "occurred"))
     start = time.perf_counter()
     try:
         for i in range(trials):
@@ -80,21 +88,24 @@ def run_task(task: str, trials: int = 20, seed: int = 0,
             out.trials += 1
             out.successes += bool(info["success"])
             out.qscores.append(float(info["qscore"]))
-            out.injected.update(inj.failure for inj in policy.occurred())
-            if not policy.occurred():
+            occurred = policy.occurred() if out.injection_known else []
+            out.injected.update(inj.failure for inj in occurred)
+            if out.injection_known and not occurred:
                 out.clean += 1
                 out.clean_successes += bool(info["success"])
             out.at_end.update({f.failure for f in judge.findings(env.unwrapped.task_state())})
     finally:
+        if callable(getattr(policy, "close", None)):
+            policy.close()
         env.close()
     out.seconds = time.perf_counter() - start
     return out
 
 
 def run_baseline(tasks: Iterable[str] = TASK_ORDER, trials: int = 20, seed: int = 0,
-                 inject: bool = True) -> list[TaskBaseline]:
+                 inject: bool = True, base: Callable | None = None) -> list[TaskBaseline]:
     """:func:`run_task` for each task; ``inject=False`` turns failure injection off."""
-    return [run_task(t, trials, seed, rates=None if inject else {}) for t in tasks]
+    return [run_task(t, trials, seed, rates=None if inject else {}, base=base) for t in tasks]
 
 
 def markdown(results: list[TaskBaseline]) -> str:
@@ -106,8 +117,9 @@ def markdown(results: list[TaskBaseline]) -> str:
     lines = [head,
              "| --- | --- | --- | --- | --- | --- | --- | --- |"]
     for r in results:
+        clean = f"{r.clean} ({r.clean_successes})" if r.injection_known else "unknown"
         lines.append(f"| {r.task} | {r.trials} | {r.success_rate:.2f} ({r.successes}/{r.trials})"
-                     f" | {r.stderr:.3f} | {r.mean_q:.3f} | {r.clean} ({r.clean_successes}) "
+                     f" | {r.stderr:.3f} | {r.mean_q:.3f} | {clean} "
                      f"| {r.steps} | {r.seconds:.1f} |")
     if results:
         mean_s = sum(r.success_rate for r in results) / len(results)
@@ -117,5 +129,6 @@ def markdown(results: list[TaskBaseline]) -> str:
         lines += ["", f"**{r.task}**: how often each failure occurred ({r.trials} trials)", "",
                   "| failure | injected (times) | at the end (trials) |", "| --- | --- | --- |"]
         for name in FAILURES[r.task]:
-            lines.append(f"| {name} | {r.injected.get(name, 0)} | {r.at_end.get(name, 0)} |")
+            injected = r.injected.get(name, 0) if r.injection_known else "unknown"
+            lines.append(f"| {name} | {injected} | {r.at_end.get(name, 0)} |")
     return "\n".join(lines) + "\n"

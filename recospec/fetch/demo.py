@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import csv
 import json
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -66,8 +67,13 @@ def default_failure(task: str) -> str:
 
 def run_demo(task: str, failure: str | None = None, *, seed: int = 0,
              out: str | Path = "recospec-demo", steps: int = 120, policy: str = "recovery",
-             frames: int = 8, size: tuple[int, int] = (320, 240)) -> DemoResult:
-    """Run the demo and write its files into ``out`` (created if needed)."""
+             frames: int = 8, size: tuple[int, int] = (320, 240),
+             base: Callable | None = None) -> DemoResult:
+    """Run the demo and write its files into ``out`` (created if needed).
+
+    ``base`` is a base-policy factory (called with the unwrapped env, e.g. a remote base of
+    recospec/vla/) for ``policy="base"``; default the scripted base.
+    """
     if task not in FAILURES:
         raise UsageError(f"expected a task among {sorted(FAILURES)}, found {task!r}")
     failure = failure or default_failure(task)
@@ -97,6 +103,7 @@ def run_demo(task: str, failure: str | None = None, *, seed: int = 0,
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     result = DemoResult(out=out)
+    opened: list = []
     env = gym.make(ENV_IDS[task], render_mode="rgb_array", width=size[0], height=size[1],
                    max_episode_steps=steps)
     try:
@@ -129,8 +136,11 @@ def run_demo(task: str, failure: str | None = None, *, seed: int = 0,
         trace["trigger_state"] = _plain(trigger)
         _write_trace(result, out, lines, trace)
 
-        actor = (ScriptedRecovery(task, checked.plan.failure, reward.bindings[0])
-                 if policy == "recovery" else ScriptedBasePolicy(task, rates={}))
+        if policy == "recovery":
+            actor = ScriptedRecovery(task, checked.plan.failure, reward.bindings[0])
+        else:
+            actor = base(env.unwrapped) if base is not None else ScriptedBasePolicy(task, rates={})
+            opened.append(actor)
         shaped = RecoRewardWrapper(env, reward, task_adapter(env.unwrapped.task), residual=None)
         obs, info = shaped.reset(seed=seed, options=options)
         actor.reset(seed=seed, info=info)
@@ -147,7 +157,8 @@ def run_demo(task: str, failure: str | None = None, *, seed: int = 0,
                 result.solved_at, result.reward_to_solve = step, result.total_reward
             rows.append([step, f"{r:.6f}",
                          *(f"{info.get(f'reco/term/{t}/contribution', 0.0):.6f}" for t in terms),
-                         f"{result.qscore_end:g}", int(result.success), actor.phase])
+                         f"{result.qscore_end:g}", int(result.success),
+                         getattr(actor, "phase", "")])
             if step in shots:
                 images.append((step, result.qscore_end, env.render()))
             result.steps = step
@@ -160,6 +171,9 @@ def run_demo(task: str, failure: str | None = None, *, seed: int = 0,
         result.files["rewards"] = out / "rewards.csv"
         result.files["frames"] = frame_strip(images, out / "frames.png")
     finally:
+        for actor in opened:
+            if callable(getattr(actor, "close", None)):
+                actor.close()
         env.close()
     return result
 

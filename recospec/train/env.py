@@ -167,5 +167,13 @@ class ResidualRecoveryEnv(gym.Env):
             info["episode/success"] = float(self.metrics.success(state))
         return obs, float(reward), terminated, truncated, info
 
+    def base_timing(self) -> dict | None:
+        """The base policy's round-trip report when it has one (a remote base), else None."""
+        timing = getattr(self.base, "timing", None)
+        return timing() if callable(timing) else None
+
     def close(self):
         self.inner.close()
+        close = getattr(self.base, "close", None)
+        if callable(close):
+            close()  # a remote base's connection and renderer

@@ -159,7 +159,7 @@ def run_job(job: EvalJob, *, env_fn: Callable | None = None) -> list[TrialResult
 
     from ..metrics import TaskMetrics
     from .dispatcher import Dispatcher
-    from .trainer import DEFAULT_BASE, load_task_spec, make_task_env, resolve
+    from .trainer import DEFAULT_BASE, base_factory, load_task_spec, make_task_env, resolve
 
     torch.set_num_threads(1)
     spec = load_task_spec(job.task, job.specs)
@@ -173,7 +173,7 @@ def run_job(job: EvalJob, *, env_fn: Callable | None = None) -> list[TrialResult
     wants_frames = bool(getattr(detector, "needs_frames", False))
     env = env_fn() if env_fn is not None else make_task_env(
         job.task, job.horizon, render_mode="rgb_array" if wants_frames else None)
-    base = resolve(job.base or DEFAULT_BASE)(env.unwrapped)
+    base = base_factory(job.base or DEFAULT_BASE)(env.unwrapped)
     dispatcher, learner = None, "none"
     if job.method != "M1":
         library = PolicyLibrary(job.library)
@@ -199,6 +199,8 @@ def run_job(job: EvalJob, *, env_fn: Callable | None = None) -> list[TrialResult
         results.append(TrialResult(job.task, job.method, job.seed, failure, i, env_seed, bool(ok),
                                    float(q), steps, active, "|".join(seen), learner))
     env.close()
+    if callable(getattr(base, "close", None)):
+        base.close()  # a remote base: its connection, and its round-trip summary on stderr
     return results
 
 

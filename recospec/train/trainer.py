@@ -73,6 +73,23 @@ def resolve(target: str) -> Callable:
         raise UsageError(f"expected an importable callable {target!r}, found {exc}") from None
 
 
+def base_factory(base: str) -> Callable:
+    """The base-policy factory a ``--base`` value names: ``module:callable``, or a policy server
+    of the openpi protocol (``openpi://HOST:PORT`` or a server file ``*.toml``, docs/vla.md),
+    whose factory connects to it. A wrong server file fails here, before any env is built."""
+    from ..vla.config import is_remote
+
+    if not is_remote(base):
+        return resolve(base)
+    from functools import partial
+
+    from ..vla.config import load
+    from ..vla.remote_base import make_base
+
+    load(base)
+    return partial(make_base, base)
+
+
 def make_task_env(task: str, episode_steps: int, render_mode: str | None = None):
     import gymnasium as gym
 
@@ -97,7 +114,7 @@ def env_factory(config: TrainConfig, spec, rank: int, base: str = DEFAULT_BASE,
         from .residual import ResidualScales
 
         inner = env_fn() if env_fn is not None else make_task_env(config.task, config.episode_steps)
-        policy = resolve(base)(inner.unwrapped)
+        policy = base_factory(base)(inner.unwrapped)
         reward = compile_reward(spec, config.task, config.failure, config.variant,
                                 gamma=float(config.hyperparameters()["gamma"]))
         # M2 binds no failure roles: the M3 reward decides which scenes show the failure, so
@@ -168,6 +185,7 @@ def train(config: TrainConfig, *, base: str = DEFAULT_BASE, env_fn: Callable | N
     key = config.key
     if library.exists(key) and config.resume:
         return library.get(key)
+    base_factory(base)  # a bad --base fails before a folder is made
     spec = load_task_spec(config.task, config.specs)
     reward = compile_reward(spec, config.task, config.failure, config.variant,
                             gamma=float(config.hyperparameters()["gamma"]))
@@ -276,6 +294,8 @@ def _train_locked(config: TrainConfig, library: PolicyLibrary, spec, reward, *, 
         model.learn(remaining, callback=CallbackList(callbacks), reset_num_timesteps=last is None,
                     tb_log_name=config.algo)
     wall = wall_before + time.time() - started
+    # a remote base's round trips (recospec/vla/remote_base.py); None for a local base
+    base_timing = [t for t in venv.env_method("base_timing") if t] or None
     model.save(folder / "model.zip")
     venv.save(str(folder / "vecnormalize.pkl"))
     venv.close()
@@ -291,6 +311,7 @@ def _train_locked(config: TrainConfig, library: PolicyLibrary, spec, reward, *, 
         "episode_steps": config.episode_steps,
         "residual_scales": {"xyz": config.xyz_scale, "gripper": config.gripper_scale},
         "base_policy": base,
+        "base_timing": base_timing,
         "resumed_from": resumed_from,
         "wall_s": round(wall, 1),
         "steps_per_s": round((model.num_timesteps - done) / max(1e-9, time.time() - started), 1),

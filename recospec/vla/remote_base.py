@@ -104,6 +104,14 @@ class RemoteBasePolicy:
         self._closed = False
         self.reset()
 
+    def __deepcopy__(self, memo) -> RemoteBasePolicy:
+        # a handle on a connection, a worker thread and a GL context: copies share them
+        # (gymnasium's RecordConstructorArgs deep-copies wrapper arguments that reach the base)
+        return self
+
+    def __copy__(self) -> RemoteBasePolicy:
+        return self
+
     # ---- BasePolicy ------------------------------------------------------------------------
 
     def reset(self, *, seed: int | None = None, info: dict | None = None) -> None:
