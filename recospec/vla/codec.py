@@ -109,8 +109,9 @@ class ActionCodec:
         a = a.astype(np.float64)
         if not np.isfinite(a).all():
             raise VLAProtocolError("expected finite actions, found NaN or infinity in the chunk")
-        xyz = a[:, list(self.position)] * np.asarray(self.position_scale)
-        grip = (a[:, self.gripper] - self.gripper_offset) * self.gripper_scale
+        with np.errstate(over="ignore"):  # overflow to inf is clipped to +-1 below
+            xyz = a[:, list(self.position)] * np.asarray(self.position_scale)
+            grip = (a[:, self.gripper] - self.gripper_offset) * self.gripper_scale
         out = np.concatenate([xyz, grip[:, None]], axis=1)
         # a finite value times a finite scale can still overflow to inf: the clip makes it +-1
         return np.clip(np.nan_to_num(out, nan=0.0, posinf=1.0, neginf=-1.0), -1.0, 1.0)

@@ -130,10 +130,16 @@ class Connection:
         key = cfg.api_key()
         headers = {"Authorization": f"Api-Key {key}"} if key else None
         try:
-            return connect(cfg.url, sock=sock, open_timeout=max(0.001, deadline - self._clock()),
-                           max_size=cfg.max_message_bytes, max_queue=4, compression=None,
-                           additional_headers=headers, user_agent_header=USER_AGENT,
-                           ping_interval=None, close_timeout=1.0)
+            ws = connect(cfg.url, sock=sock, open_timeout=max(0.001, deadline - self._clock()),
+                         max_size=cfg.max_message_bytes, max_queue=4, compression=None,
+                         additional_headers=headers, user_agent_header=USER_AGENT,
+                         ping_interval=None, close_timeout=1.0)
+            # websockets >= 16 warns that a bare connect() will become a context manager one
+            # day; this connection lives as long as the base policy, so it opts out (what
+            # connect(..., legacy=True) does, which older releases do not accept)
+            if hasattr(ws, "pending_legacy_warning"):
+                ws.pending_legacy_warning = False
+            return ws
         except Exception as exc:  # noqa: BLE001  (websockets' handshake errors, sorted below)
             sock.close()
             status = next((e for e in (exc, exc.__cause__) if isinstance(e, exc_mod.InvalidStatus)),
