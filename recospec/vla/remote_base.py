@@ -163,6 +163,7 @@ class RemoteBasePolicy:
                 msg["recospec/episode"] = self._episode
                 self._sent_episode = True
         source = None if self.prefix_dim else (frame_embedding(first) if self.cameras else None)
+        self.requests += 1
         return pack(msg), source
 
     def _collect(self, pending) -> dict[str, Any]:
@@ -171,7 +172,6 @@ class RemoteBasePolicy:
         start = time.perf_counter()
         data, rtt = self.conn.wait(pending)
         self.waited_s += time.perf_counter() - start
-        self.requests += 1
         self._rtts.append(rtt)
         reply = unpack(data, "reply map")
         if not isinstance(reply, dict) or not all(isinstance(k, str) for k in reply):
@@ -230,13 +230,15 @@ class RemoteBasePolicy:
     # ---- reporting and closing -------------------------------------------------------------
 
     def timing(self) -> dict[str, Any]:
-        """Round trips (ms), the env's wait per step (ms), requests, reconnects."""
+        """Requests sent, replies used, round trips (ms), the env's wait for replies per step
+        (ms: the simulator's idle time), the server's own inference time, reconnects."""
         rtts = sorted(1000 * r for r in self._rtts)
 
         def q(p: float) -> float | None:
             return round(rtts[min(len(rtts) - 1, int(p * len(rtts)))], 3) if rtts else None
 
-        return {"server": self.config.url, "requests": self.requests, "steps": self.steps,
+        return {"server": self.config.url, "requests": self.requests,
+                "replies": len(self._rtts), "steps": self.steps,
                 "rtt_ms_median": q(0.5), "rtt_ms_p95": q(0.95),
                 "rtt_ms_mean": round(statistics.fmean(rtts), 3) if rtts else None,
                 "wait_ms_per_step": round(1000 * self.waited_s / max(1, self.steps), 3),

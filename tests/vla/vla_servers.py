@@ -156,12 +156,12 @@ def echo_policy(metadata: dict | None = None, steps: int = 4, dims: int = 4,
     return handler
 
 
-def metadata_then(*replies: Any) -> Callable:
+def metadata_then(*replies: Any, metadata: dict | None = None) -> Callable:
     """A handler: metadata, then for each request the next of ``replies`` (bytes sent as they
     are, str as a text frame, a coroutine function awaited with ``ws``)."""
 
     async def handler(ws, server):
-        await ws.send(pack(META))
+        await ws.send(pack(META if metadata is None else metadata))
         for reply in replies:
             message = await ws.recv()
             server.requests.append(unpack(message))
