@@ -121,8 +121,9 @@ class _Freed:
 
 def state_vector(observation: np.ndarray, layout: dict[str, slice],
                  config: ObservationConfig) -> np.ndarray:
-    """``observation/state``: the flat observation, or grip position and finger openings."""
-    obs = np.asarray(observation, dtype=np.float32).ravel()
+    """``observation/state``: the flat observation, or grip position and finger openings, in
+    the env's float64 (the server casts what it needs; nothing is lost on the way)."""
+    obs = np.asarray(observation, dtype=np.float64).ravel()
     if config.state == "proprio":
         obs = np.concatenate([obs[layout["grip_pos"]], obs[layout["fingers"]]])
     size = config.state_size
@@ -130,5 +131,5 @@ def state_vector(observation: np.ndarray, layout: dict[str, slice],
         if obs.size > size:
             raise VLAConfigError(f"expected [observation] state_size >= {obs.size} (the "
                                  f"{config.state} state), found {size}")
-        obs = np.concatenate([obs, np.zeros(size - obs.size, dtype=np.float32)])
+        obs = np.concatenate([obs, np.zeros(size - obs.size)])
     return obs
