@@ -60,6 +60,16 @@ def _websockets():
     return connect, exceptions
 
 
+def _same(a: Any, b: Any) -> bool:
+    """Equal metadata, arrays included (``==`` on a dict holding arrays would raise)."""
+    from .packing import pack
+
+    try:
+        return pack(a) == pack(b)
+    except (TypeError, ValueError):
+        return False
+
+
 @dataclass
 class Pending:
     """A round trip in flight: its future and when it was sent."""
@@ -82,6 +92,7 @@ class Connection:
         self.opens = 0  # successful connects, reconnects included
         self._clock, self._sleep = clock, sleep
         self._ws = None
+        self._last: Future | None = None
         self._pool = ThreadPoolExecutor(max_workers=1, thread_name_prefix="recospec-openpi")
 
     # ---- connecting ------------------------------------------------------------------------
@@ -99,7 +110,7 @@ class Connection:
                 last = str(exc)
             else:
                 metadata = self._read_metadata(ws, deadline)
-                if self.metadata is not None and metadata != self.metadata:
+                if self.metadata is not None and not _same(metadata, self.metadata):
                     self._drop(ws)
                     raise VLAProtocolError(f"expected the same metadata from {cfg.url} after "
                                            "reconnecting, found different metadata")
@@ -196,8 +207,8 @@ class Connection:
         if self._ws is None:
             raise VLAConnectionError(f"expected an open connection to {self.config.url}, found "
                                      "it closed")
-        return Pending(self._pool.submit(self._round_trip, self._ws, payload), self._clock(),
-                       payload)
+        self._last = self._pool.submit(self._round_trip, self._ws, payload)
+        return Pending(self._last, self._clock(), payload)
 
     def _round_trip(self, ws, payload: bytes) -> tuple[Any, float]:
         start = time.perf_counter()
@@ -270,7 +281,10 @@ class Connection:
     def close(self) -> None:
         """Close politely if possible, then stop the worker thread."""
         ws, self._ws = self._ws, None
-        if ws is not None:
+        busy = self._last is not None and not self._last.done()
+        if ws is not None and busy:
+            self._drop(ws)  # a round trip still runs: a polite close would wait on its send
+        elif ws is not None:
             try:
                 ws.close()
             except Exception:  # noqa: BLE001  (closing a broken connection: nothing to report)

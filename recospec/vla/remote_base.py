@@ -92,8 +92,12 @@ class RemoteBasePolicy:
         self._finalizer = weakref.finalize(self, _close_quietly, self.cameras)
         self.conn = connection or Connection(config)
         self.metadata = self.conn.open()
-        self.prefix_dim = prefix_size(self.metadata, config.latent.size_key,
-                                      config.latent.max_size)
+        try:
+            self.prefix_dim = prefix_size(self.metadata, config.latent.size_key,
+                                          config.latent.max_size)
+        except Exception:
+            self.conn.close()
+            raise
         source = self.prefix_dim or (FRAME_FEATURES if self.cameras else 0)
         self.latent_dim = source + CONTEXT
         self._rtts: deque[float] = deque(maxlen=MAX_SAMPLES)
@@ -115,9 +119,12 @@ class RemoteBasePolicy:
     # ---- BasePolicy ------------------------------------------------------------------------
 
     def reset(self, *, seed: int | None = None, info: dict | None = None) -> None:
-        # a reply still in flight belongs to the last episode; the connection answers requests
-        # in order, so dropping it here keeps the next reply aligned with the next request
+        # a reply still in flight belongs to the last episode: collect it and drop it, so the
+        # next reply answers the next request and its deadline is its own
+        pending = getattr(self, "_pending", None)
         self._pending = None
+        if pending is not None:
+            self.conn.wait(pending[0])
         self._episode = {"seed": None if seed is None else int(seed), "info": _plain(info or {})}
         self._sent_episode = False
         self._t = 0

@@ -222,3 +222,15 @@ def test_timing_and_one_summary_on_close(env, capsys):
         err = capsys.readouterr().err
         assert err.count("recospec: openpi base ws://127.0.0.1:") == 1
         assert "round trip median" in err
+
+
+def test_a_reset_with_a_reply_in_flight_keeps_the_next_episode_aligned(env):
+    with Loopback(echo_policy(steps=8)) as server:
+        base = base_for(server, env)  # pipelined: the query at step 6 is in flight after 7
+        run(base, env, 7, seed=1)
+        assert base._pending is not None
+        assert steps_run(run(base, env, 10, seed=2)) == list(range(10))
+        episodes = [r["recospec/episode"]["seed"] for r in server.requests
+                    if "recospec/episode" in r]
+        assert episodes == [1, 2]
+        base.close()
