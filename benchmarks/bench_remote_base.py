@@ -121,13 +121,17 @@ def train_table(port: int, steps: int) -> None:
         off = Path(tmp) / "no_pipeline.toml"
         off.write_text(f'url = "ws://127.0.0.1:{port}"\nreport = false\n'
                        "[chunk]\npipeline = false\n")
+        blind = Path(tmp) / "no_images.toml"
+        blind.write_text(f'url = "ws://127.0.0.1:{port}"\nreport = false\n'
+                         "[observation]\nimages = {}\n")
         print(f"\nresidual PPO, cpu preset, {steps} env steps after a 1024-step warm-up")
         print("| base | steps/s | vs local | round trip ms (median) | env waited ms/step |")
         print("| --- | --- | --- | --- | --- |")
         local, _ = train_rate("recospec.train.trainer:scripted_base", steps)
         print(f"| local scripted | {local:.0f} | 1.00 | - | - |")
-        for label, base in (("openpi://, pipeline on", f"openpi://127.0.0.1:{port}"),
-                            ("pipeline off", str(off))):
+        for label, base in (("openpi:// (2 images, pipeline on)", f"openpi://127.0.0.1:{port}"),
+                            ("2 images, pipeline off", str(off)),
+                            ("no images, pipeline on", str(blind))):
             rate, timings = train_rate(base, steps)
             rtt = "/".join(f"{t['rtt_ms_median']:.1f}" for t in timings)
             wait = "/".join(f"{t['wait_ms_per_step']:.2f}" for t in timings)
