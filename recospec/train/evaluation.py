@@ -162,7 +162,7 @@ def run_job(job: EvalJob, *, env_fn: Callable | None = None) -> list[TrialResult
     from recospec.ports import resolve_factory as resolve
     from recospec.reward.metrics import TaskMetrics
     from recospec.train.dispatcher import Dispatcher
-    from recospec.train.trainer import DEFAULT_BASE, make_task_env
+    from recospec.train.trainer import DEFAULT_BASE, base_factory, make_task_env
 
     torch.set_num_threads(1)
     spec = load_task_spec(job.task, job.specs)
@@ -176,7 +176,7 @@ def run_job(job: EvalJob, *, env_fn: Callable | None = None) -> list[TrialResult
     wants_frames = bool(getattr(detector, "needs_frames", False))
     env = env_fn() if env_fn is not None else make_task_env(
         job.task, job.horizon, render_mode="rgb_array" if wants_frames else None)
-    base = resolve(job.base or DEFAULT_BASE)(env.unwrapped)
+    base = base_factory(job.base or DEFAULT_BASE)(env.unwrapped)
     dispatcher, learner = None, "none"
     if job.method != "M1":
         library = PolicyLibrary(job.library)
@@ -202,6 +202,8 @@ def run_job(job: EvalJob, *, env_fn: Callable | None = None) -> list[TrialResult
         results.append(TrialResult(job.task, job.method, job.seed, failure, i, env_seed, bool(ok),
                                    float(q), steps, active, "|".join(seen), learner))
     env.close()
+    if callable(getattr(base, "close", None)):
+        base.close()  # a remote base: its connection, and its round-trip summary on stderr
     return results
 
 
