@@ -19,7 +19,7 @@ LAYERS: list[tuple[str, ...]] = [
     ("__main__",),
     ("cli",),
     ("train",),
-    ("vlm",),
+    ("vlm", "vla"),  # the VLM detector and the served VLA base: both above fetch, apart
     ("fetch",),
     ("gym",),
     ("reward",),

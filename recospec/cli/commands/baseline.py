@@ -27,15 +27,26 @@ def register(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--json", action="store_true", help="print the numbers as JSON")
     parser.add_argument("--no-injection", action="store_true",
                         help="turn failure injection off (the controller's own reliability)")
+    parser.add_argument("--base", default=None, metavar="MODULE:CALLABLE|openpi://HOST:PORT|FILE",
+                        help="another base policy (its failures are its own; docs/vla.md)")
 
 
 def run(args: argparse.Namespace) -> int:
     if args.trials < 1:
         raise UsageError(f"expected --trials >= 1, found {args.trials}")
+    if args.base and args.no_injection:
+        raise UsageError("expected --no-injection only for the scripted base, found --base too "
+                         "(a served base injects what its server does: the scripted server's "
+                         "--inject)")
     from recospec.fetch.baseline import markdown, run_baseline
 
+    base = None
+    if args.base:
+        from recospec.train.trainer import base_factory
+
+        base = base_factory(args.base)
     results = run_baseline(args.task or TASKS, trials=args.trials, seed=args.seed,
-                           inject=not args.no_injection)
+                           inject=not args.no_injection, base=base)
     table = markdown(results)
     if args.out:
         Path(args.out).write_text(table, encoding="utf-8")
