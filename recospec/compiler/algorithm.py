@@ -14,7 +14,7 @@ from dataclasses import dataclass
 from typing import Any, Literal
 
 from recospec.compiler.fingerprint import with_fingerprint
-from recospec.compiler.plan import CheckResult, Plan, TermPlan
+from recospec.compiler.plan import CheckResult, Plan, StageGate, TermPlan
 from recospec.compiler.roles import RoleResult, RoleSolver
 from recospec.compiler.vocabulary import Vocabulary, vocabulary
 from recospec.descriptor.reading import Descriptor, read_partial
@@ -22,6 +22,7 @@ from recospec.descriptor.rejection import Reason, Rejection
 from recospec.engine.closures import Grounder
 from recospec.errors import UsageError
 from recospec.lang import ir
+from recospec.lang.analysis import referenced_names
 from recospec.lang.labels import normalize_label
 
 Variant = Literal["M2", "M3", "M4", "potential"]
@@ -101,11 +102,15 @@ class _Compilation:
         labels, pool = self.resolve_entities(task, vocab) if d.entities is not None else ({}, ())
         terms: tuple[TermPlan, ...] = ()
         roles: dict[str, RoleResult] = {}
+        stages: tuple[str, ...] = ()
+        completions: tuple = ()
+        pays: tuple[float, ...] = ()
         complete = isinstance(d, Descriptor)
         if failure is not None and stage is not None and mask is not None and (
             complete or d.entities is not None
         ):
             roles, terms = self.bind_terms(task, failure, stage, mask, pool, labels, vocab)
+            stages, completions, pays = self.stage_machine(failure, stage)
         if self.reasons or not complete:
             desc = self.desc if complete else None
             return CheckResult(None, Rejection(reasons=tuple(self.reasons), task=task.name), desc)
@@ -121,8 +126,11 @@ class _Compilation:
             pool=pool,
             roles=roles,
             terms=terms,
-            regularization={r.name: r.value for r in task.regularization},
+            regularization=task.regularizers(),
             confidence=self.desc.confidence,
+            stages=stages,
+            completions=completions,
+            pays=pays,
             notes=tuple(self.notes),
         )
         plan = with_fingerprint(self.spec, plan)
@@ -274,6 +282,9 @@ class _Compilation:
         grounder = Grounder(self.spec, task)
         solver = RoleSolver(grounder, failure, pool, {**vocab.names})
         needed = [a.name for _, _, b in wanted if b is not None for a in b.args]
+        tracked = self.variant in ("M4", "potential") and bool(failure.stages)
+        completion_roles = _completion_roles(failure) if tracked else {}
+        needed += [r for r in completion_roles if r not in needed]
         assignment = solver.solve(needed)  # static: the trigger state is the reward's business
         roles = assignment.roles
         if assignment.truncated:
@@ -283,6 +294,8 @@ class _Compilation:
         for _, comp, bind in wanted:
             for arg in bind.args if bind is not None else ():
                 users.setdefault(arg.name, []).append(comp)
+        for role, stages in completion_roles.items():
+            users.setdefault(role, []).extend(f"complete {s}" for s in stages)
         reported: set[str] = set()
         for index, comp, bind in wanted:
             if self.variant == "M2":
@@ -299,35 +312,15 @@ class _Compilation:
                     f"this failure does not use '{comp}'; set its mask entry to 0",
                 )
                 continue
-            bad = False
-            for arg in bind.args:
-                r = roles.get(arg.name)
-                ok = r is not None and r.status in ("resolved", "deferred")
-                bad |= not ok
-                if ok or arg.name in reported:
-                    continue
-                reported.add(arg.name)
-                needed_by = ", ".join(users.get(arg.name, [comp]))
-                if r is not None and r.status == "ambiguous":
-                    self.reject(
-                        "ambiguous_entity", "$.entities", list(self.desc.entities),
-                        f"expected one entity for role '{arg.name}' (needed by {needed_by}), "
-                        f"found {len(r.candidates)}: {', '.join(r.candidates)}",
-                        "name the specific entity, or give a trigger state so filters can decide",
-                    )
-                elif r is None or not _blocked_by_other_role(r, reported):
-                    self.reject(
-                        "missing_role", "$.entities", list(self.desc.entities),
-                        f"expected the pool to fill role '{arg.name}' (needed by {needed_by}), "
-                        f"found {r.reason if r else 'no such role declared'}",
-                        _role_hint(failure, arg.name, r),
-                    )
-            if bad:
+            if not self.check_roles(failure, roles, [a.name for a in bind.args], users, reported,
+                                    comp):
                 continue
-            gate, rule = (None, None)
+            gates: tuple[StageGate, ...] = ()
             if self.variant in ("M4", "potential"):
-                gate, rule = select_gate(bind, stage)
-            terms.append(TermPlan(comp, index, tuple(a.name for a in bind.args), True, gate, rule))
+                gates = stage_gates(bind, tracked_stages(failure, stage))
+            terms.append(TermPlan(comp, index, tuple(a.name for a in bind.args), True, gates))
+        if terms:
+            self.check_roles(failure, roles, list(completion_roles), users, reported)
         terms.sort(key=lambda t: t.index)  # stable: task-level terms keep their order
         # a role reported twice (used by two components) is one reason
         self.reasons = _dedupe_reasons(self.reasons)
@@ -338,6 +331,72 @@ class _Compilation:
                 "set the mask entry of a component this failure binds to 1",
             )
         return roles, tuple(terms)
+
+    def stage_machine(self, failure: ir.FailureDecl, stage: str):
+        """M4 and potential track the failure's stages; M2 and M3 track none."""
+        if self.variant not in ("M4", "potential"):
+            return (), (), ()
+        stages = tracked_stages(failure, stage)
+        found = [failure.completion(s) for s in stages]
+        completions = tuple(c.expr if c is not None else None for c in found)
+        pays = tuple(c.pays if c is not None else 0.0 for c in found)
+        return stages, completions, pays
+
+    def check_roles(self, failure, roles, names, users, reported, comp=None) -> bool:
+        """Whether every role in ``names`` is filled; reject (once per role) those that are not."""
+        ok_all = True
+        for name in names:
+            r = roles.get(name)
+            ok = r is not None and r.status in ("resolved", "deferred")
+            ok_all &= ok
+            if ok or name in reported:
+                continue
+            reported.add(name)
+            needed_by = ", ".join(users.get(name, [comp] if comp else []))
+            if r is not None and r.status == "ambiguous":
+                self.reject(
+                    "ambiguous_entity", "$.entities", list(self.desc.entities),
+                    f"expected one entity for role '{name}' (needed by {needed_by}), "
+                    f"found {len(r.candidates)}: {', '.join(r.candidates)}",
+                    "name the specific entity, or give a trigger state so filters can decide",
+                )
+            elif r is None or not _blocked_by_other_role(r, reported):
+                self.reject(
+                    "missing_role", "$.entities", list(self.desc.entities),
+                    f"expected the pool to fill role '{name}' (needed by {needed_by}), "
+                    f"found {r.reason if r else 'no such role declared'}",
+                    _role_hint(failure, name, r),
+                )
+        return ok_all
+
+
+def tracked_stages(failure: ir.FailureDecl, stage: str) -> tuple[str, ...]:
+    """The stages M4 tracks: the failure's, in order; a failure without a ``stages`` list stays
+    in the descriptor's stage."""
+    return tuple(s.name for s in failure.stages) or (stage,)
+
+
+def stage_gates(bind: ir.BindDecl, stages: tuple[str, ...]) -> tuple[StageGate, ...]:
+    """A bind's gate in each tracked stage: ``off``, else its first matching gate rule."""
+    off = {s.name for s in bind.off}
+    out = []
+    for stage in stages:
+        if stage in off:
+            out.append(StageGate(stage, off=True))
+            continue
+        expr, rule = select_gate(bind, stage)
+        out.append(StageGate(stage, expr, rule))
+    return tuple(out)
+
+
+def _completion_roles(failure: ir.FailureDecl) -> dict[str, list[str]]:
+    """The roles the failure's completions name, each with the stages whose completion does."""
+    roles = {r.name for r in failure.roles}
+    out: dict[str, list[str]] = {}
+    for c in failure.completions:
+        for name in sorted(referenced_names(c.expr) & roles):
+            out.setdefault(name, []).append(c.stage.name)
+    return out
 
 
 def task_level_terms(task: ir.TaskDecl, comp: str, index: int) -> list[TermPlan]:

@@ -41,10 +41,14 @@ def with_fingerprint(spec: ir.Spec, plan: Plan) -> Plan:
         "roles": {n: [r.status, r.value, list(r.candidates)] for n, r in sorted(plan.roles.items())},
         "terms": [
             [t.component, t.index, list(t.args), t.from_roles,
-             ir.strip_spans(t.gate) if t.gate is not None else None]
-            + ([t.key] if t.key is not None else [])  # M3/M4 fingerprints stay as they were
+             [[g.stage, g.off, ir.strip_spans(g.expr) if g.expr is not None else None]
+              for g in t.stage_gates]]
+            + ([t.key] if t.key is not None else [])
             for t in plan.terms
         ],
+        "stages": list(plan.stages),
+        "completions": [ir.strip_spans(c) if c is not None else None for c in plan.completions],
+        "pays": list(plan.pays),
     }
     digest = _stable_hash(payload, lambda: ir.digest(payload))
     from dataclasses import replace

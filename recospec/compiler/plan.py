@@ -13,15 +13,32 @@ from recospec.lang import ir
 
 
 @dataclass(frozen=True)
+class StageGate:
+    """A term's gate in one tracked stage: off, on (``expr`` None), or gated by ``expr``."""
+
+    stage: str
+    expr: ir.Expr | None = None
+    rule: str | None = None  # "grasp, transport" or "*": the gate rule that matched
+    off: bool = False
+
+    def to_json(self) -> dict:
+        return {"stage": self.stage, "off": self.off, "rule": self.rule,
+                "gate": _expr_text(self.expr) if self.expr is not None else None}
+
+
+@dataclass(frozen=True)
 class TermPlan:
-    """One selected component: the mask index, its bound arguments, and its gate."""
+    """One selected component: the mask index, its bound arguments, and its gate per stage.
+
+    ``stage_gates`` has one entry per stage of the plan's ``stages`` (empty when stages are
+    not tracked, as in M2 and M3: the term is then always on).
+    """
 
     component: str
     index: int
     args: tuple[str, ...]  # role names (failure binding) or entity names (task binding)
     from_roles: bool
-    gate: ir.Expr | None = None
-    gate_stage_rule: str | None = None  # "grasp, transport" or "*" - which rule matched
+    stage_gates: tuple[StageGate, ...] = ()
     key: str | None = None  # "place[can_1,trash_can]" when a component has several terms
 
     @property
@@ -29,15 +46,22 @@ class TermPlan:
         """The term's name in reward outputs and logs: the component, unless it repeats."""
         return self.key or self.component
 
-    def to_json(self, roles: Mapping[str, RoleResult]) -> dict:
+    @property
+    def gated(self) -> bool:
+        return any(g.expr is not None or g.off for g in self.stage_gates)
+
+    def to_json(self, roles: Mapping[str, RoleResult], start: int = 0) -> dict:
+        first = self.stage_gates[start] if self.stage_gates else None
         return {
             "component": self.component,
             "name": self.name,
             "index": self.index,
             "args": list(self.args),
             "entities": [entity_of(a, roles, self.from_roles) for a in self.args],
-            "gate": _expr_text(self.gate) if self.gate is not None else None,
-            "gate_rule": self.gate_stage_rule,
+            "gate": _expr_text(first.expr) if first is not None and first.expr is not None
+            else None,
+            "gate_rule": first.rule if first is not None else None,
+            "stages": [g.to_json() for g in self.stage_gates],
         }
 
 
@@ -58,12 +82,22 @@ class Plan:
     terms: tuple[TermPlan, ...]
     regularization: dict[str, float]
     confidence: float
+    # the tracked stages, in order (the failure's `stages`; empty: not tracked, M2 and M3),
+    # and per stage the predicate that completes it (None: it never completes)
+    stages: tuple[str, ...] = ()
+    completions: tuple[ir.Expr | None, ...] = ()
+    pays: tuple[float, ...] = ()  # per stage: what M4 pays the step it completes
     notes: tuple[str, ...] = ()
     fingerprint: str = ""
 
     @property
     def deferred(self) -> tuple[str, ...]:
         return tuple(n for n, r in self.roles.items() if r.status == "deferred")
+
+    @property
+    def start(self) -> int:
+        """The index in ``stages`` the recovery starts at (the descriptor's stage)."""
+        return self.stages.index(self.stage) if self.stage in self.stages else 0
 
     def to_json(self) -> dict:
         return {
@@ -77,7 +111,10 @@ class Plan:
             "labels": {k: list(v) for k, v in self.labels.items()},
             "pool": list(self.pool),
             "roles": {n: r.to_json() for n, r in self.roles.items()},
-            "terms": [t.to_json(self.roles) for t in self.terms],
+            "terms": [t.to_json(self.roles, self.start) for t in self.terms],
+            "stages": list(self.stages),
+            "completions": [_expr_text(c) if c is not None else None for c in self.completions],
+            "pays": list(self.pays),
             "regularization": dict(self.regularization),
             "notes": list(self.notes),
             "formula": formula(self),
@@ -127,14 +164,17 @@ def _expr_text(expr: ir.Expr) -> str:
 
 def formula(plan: Plan) -> str:
     """The reward in the paper's notation, e.g. ``R = g_place(s)·Δφ_place(can_1, trash_can) − Ω``."""
+    if plan.variant == "potential" and plan.stages:
+        return "R = γ·Φ(s′, u′) − Φ(s, u) − Ω(a_r),  Φ(s, u) = rank(u) + progress_u(s)"
     parts = []
+    u = "u" if plan.stages else ""
     for t in plan.terms:
         ents = ", ".join(_show(entity_of(a, plan.roles, t.from_roles)) for a in t.args)
         if plan.variant == "potential":
-            g = "g" if t.gate is not None else ""
+            g = "g" if t.gated else ""
             parts.append(f"γ·{g}φ_{t.component}(s′; {ents}) − {g}φ_{t.component}(s; {ents})")
         else:
-            gate = f"g_{t.component}(s)·" if t.gate is not None else ""
+            gate = f"g_{t.component}(s{', ' + u if u else ''})·" if t.gated else ""
             parts.append(f"{gate}Δφ_{t.component}({ents})")
     body = " + ".join(parts) if parts else "0"
     return f"R = {body} − Ω(a_r)"

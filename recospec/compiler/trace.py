@@ -64,9 +64,13 @@ def accepted_lines(result: CheckResult, *, full: bool = False, spec=None) -> lis
         )
         binding = f"{term.component}({', '.join(term.args)})" if term.from_roles else term.component
         gate = "no gate"
-        if plan.variant in ("M4", "potential"):
-            gate = f"gate [{term.gate_stage_rule}]: {_gate_text(term)}" if term.gate is not None else "gate open"
+        if plan.variant in ("M4", "potential") and term.stage_gates:
+            gate = "; ".join(_stage_gate_text(g) for g in term.stage_gates)
         out.append(f"{head}[{term.index}] {binding} -> ({ents})  {gate}")
+    if plan.stages:
+        out.append("stages      " + " -> ".join(
+            s + (f" (done when {_expr(c)})" if c is not None else "")
+            for s, c in zip(plan.stages, plan.completions)) + f"; starts at {plan.stage}")
     out.append(f"variant     {plan.variant}" + (f" (gamma {plan.gamma:g})" if plan.variant == "potential" else ""))
     out.append(f"reward      {formula(plan)}")
     reg = ", ".join(f"{k} {v:g}" for k, v in plan.regularization.items())
@@ -79,10 +83,17 @@ def accepted_lines(result: CheckResult, *, full: bool = False, spec=None) -> lis
     return out
 
 
-def _gate_text(term) -> str:
+def _expr(e) -> str:
     from recospec.lang.fmt.expr import expr as fmt
 
-    return fmt(term.gate)
+    return fmt(e)
+
+
+def _stage_gate_text(g) -> str:
+    """``grasp: off``, ``reach: on``, ``release: released(obj)`` for one tracked stage."""
+    if g.off:
+        return f"{g.stage}: off"
+    return f"{g.stage}: {_expr(g.expr) if g.expr is not None else 'on'}"
 
 
 def rejected_lines(result: CheckResult) -> list[str]:
@@ -97,6 +108,8 @@ def rejected_lines(result: CheckResult) -> list[str]:
 def trigger_lines(reward, trigger_state) -> list[str]:
     """Bindings and each term's potential and gate at the trigger state."""
     out = []
+    if reward.stage is not None:
+        out.append(f"at trigger  stage {reward.stage}")
     result = reward(trigger_state, None, trigger_state)
     for name, t in result.terms.items():
         out.append(f"at trigger  phi_{name} = {_num(t.phi)}, gate = {_num(t.gate)}")

@@ -28,6 +28,7 @@ class Bound:
     is_const: bool = False
     entity: str | None = None  # for type == "entity"
     triggers: tuple[TriggerSlot, ...] = ()
+    latches: tuple[LatchSlot, ...] = ()
 
 
 class TriggerSlot:
@@ -43,6 +44,34 @@ class TriggerSlot:
     def measure(self, view: dict) -> None:
         self.value = self.inner.fn(view)
         self.measured = True
+
+
+class LatchSlot:
+    """The memory of ``latched(p)``: whether ``p`` held at any step since the trigger.
+
+    The reward resets it on the trigger state and updates it with every next state it scores;
+    the closure reads ``seen or p(s)``. For a batch, ``seen`` is one bool per row.
+    """
+
+    __slots__ = ("inner", "seen")
+
+    def __init__(self, inner: Bound):
+        self.inner = inner
+        self.seen: Value = None
+
+    def reset(self, view: dict, ops) -> None:
+        self.seen = _as_bool(self.inner.fn(view), ops)
+
+    def update(self, view: dict, ops) -> None:
+        self.seen = ops.lor(self.seen, _as_bool(self.inner.fn(view), ops))
+
+
+def _as_bool(value: Value, ops) -> Value:
+    if getattr(ops, "batched", False):
+        import numpy as np
+
+        return np.asarray(value, dtype=bool)
+    return bool(value)
 
 
 def _const(value: Value, type_: str) -> Bound:

@@ -10,7 +10,7 @@ from __future__ import annotations
 from collections.abc import Callable
 from typing import TYPE_CHECKING
 
-from recospec.engine.bound import Bound, GroundingError, TriggerSlot
+from recospec.engine.bound import Bound, GroundingError, LatchSlot, TriggerSlot
 from recospec.errors import StateError
 from recospec.lang import ir
 from recospec.lang.builtins import BUILTINS
@@ -111,6 +111,22 @@ def _bi_at_trigger(b: Grounder, e: ir.Call, names) -> Bound:
     return Bound(fn=read, type=inner.type, reads=inner.reads, triggers=(slot,))
 
 
+def _bi_latched(b: Grounder, e: ir.Call, names) -> Bound:
+    inner = b._bind(e.args[0], names)
+    if inner.is_const:
+        return inner
+    slot = LatchSlot(inner)
+    lor, now = b.ops.lor, inner.fn
+
+    def read(v, _s=slot):
+        if _s.seen is None:
+            raise StateError("expected reset(trigger_state) before evaluation, found none")
+        return lor(_s.seen, now(v))
+
+    return Bound(fn=read, type="bool", reads=inner.reads, triggers=inner.triggers,
+                 latches=inner.latches + (slot,))
+
+
 IMPLEMENTATIONS: dict[str, Callable[[Grounder, ir.Call, dict], Bound]] = {
     "pos": _bi_pos,
     "angle": _bi_angle,
@@ -127,6 +143,7 @@ IMPLEMENTATIONS: dict[str, Callable[[Grounder, ir.Call, dict], Bound]] = {
     "clip": _bi_clip,
     "select": _bi_select,
     "at_trigger": _bi_at_trigger,
+    "latched": _bi_latched,
 }
 
 

@@ -191,10 +191,12 @@ class Grounder:
     def _derived(self, fn: Fn, type_: str, parts: list[Bound]) -> Bound:
         reads = NO_REQUIREMENTS
         triggers: tuple = ()
+        latches: tuple = ()
         for p in parts:
             reads = reads | p.reads
             triggers = triggers + p.triggers
-        return Bound(fn=fn, type=type_, reads=reads, triggers=triggers)
+            latches = latches + p.latches
+        return Bound(fn=fn, type=type_, reads=reads, triggers=triggers, latches=latches)
 
     def _fold(self, op: Callable, type_: str, parts: list[Bound]) -> Bound:
         """Apply ``op`` to the parts' values; fold to a constant when every part is constant."""

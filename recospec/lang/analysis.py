@@ -36,3 +36,28 @@ def _reads_state(spec: ir.Spec, e: ir.Expr, seen: frozenset) -> bool:
     if isinstance(e, ir.Quantifier):
         return reads_state(spec, e.body)
     return False
+
+
+def referenced_names(expr: ir.Expr) -> frozenset[str]:
+    """The names an expression refers to (roles, entities, parameters), quantifier variables
+    excluded: what must be bound before it can be grounded."""
+    found: set[str] = set()
+    stack: list[tuple[ir.Expr, frozenset[str]]] = [(expr, frozenset())]
+    while stack:
+        e, bound = stack.pop()
+        if isinstance(e, ir.Ref):
+            if e.name not in bound:
+                found.add(e.name)
+        elif isinstance(e, ir.Call):
+            stack.extend((a, bound) for a in e.args)
+        elif isinstance(e, ir.Vector):
+            stack.extend((i, bound) for i in e.items)
+        elif isinstance(e, ir.Unary):
+            stack.append((e.operand, bound))
+        elif isinstance(e, ir.Binary):
+            stack.extend(((e.left, bound), (e.right, bound)))
+        elif isinstance(e, ir.Member):
+            stack.append((e.target, bound))
+        elif isinstance(e, ir.Quantifier):
+            stack.append((e.body, bound | {e.var}))
+    return frozenset(found)

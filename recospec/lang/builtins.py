@@ -55,6 +55,8 @@ BUILTINS: dict[str, Builtin] = {
         Builtin("clip", ("number", "number", "number"), NUMBER, doc="clip(x, lo, hi)"),
         Builtin("select", ("bool", "same", "same"), None, doc="select(cond, a, b)"),
         Builtin("at_trigger", ("value",), None, doc="the value at the recovery trigger"),
+        Builtin("latched", ("bool",), BOOL,
+                doc="true from the first step its argument held since the trigger"),
     )
 }
 

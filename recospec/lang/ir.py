@@ -196,8 +196,17 @@ class Mask(Node):
 
 
 class RegEntry(Node):
+    """``name = value``, or (``value`` None) a named preset of coefficients such as ``paper``."""
+
     name: str
-    value: float
+    value: float | None = None
+
+
+# Named regularization presets (`regularize paper`). The paper's values: lambda1, lambda2 of
+# its Omega, and the action-delta and sign-flip coefficients of its PPO table.
+REGULARIZATION_PRESETS: dict[str, dict[str, float]] = {
+    "paper": {"lambda1": 0.01, "lambda2": 0.01, "action_delta": 0.005, "sign_flip": 0.01},
+}
 
 
 class Credit(Node):
@@ -233,6 +242,15 @@ class BindDecl(Node):
     component: Ident
     args: tuple[Ident, ...] = ()
     gates: tuple[GateRule, ...] = ()
+    off: tuple[Ident, ...] = ()  # stages in which the term is off: it neither pays nor costs
+
+
+class Completion(Node):
+    """When the recovery moves on from ``stage``: the first step this holds (docs/language.md)."""
+
+    stage: Ident
+    expr: Expr
+    pays: float = 0.0  # what M4 pays the step the stage completes
 
 
 class FailureDecl(Node):
@@ -240,6 +258,7 @@ class FailureDecl(Node):
     aliases: tuple[str, ...] = ()
     description: str | None = None
     stages: tuple[Ident, ...] = ()
+    completions: tuple[Completion, ...] = ()
     roles: tuple[RoleDecl, ...] = ()
     mask: Mask | None = None
     binds: tuple[BindDecl, ...] = ()
@@ -249,6 +268,9 @@ class FailureDecl(Node):
 
     def bind_for(self, component: str) -> BindDecl | None:
         return next((b for b in self.binds if b.component.name == component), None)
+
+    def completion(self, stage: str) -> Completion | None:
+        return next((c for c in self.completions if c.stage.name == stage), None)
 
 
 class TaskDecl(Node):
@@ -273,6 +295,16 @@ class TaskDecl(Node):
 
     def failure(self, name: str) -> FailureDecl | None:
         return next((f for f in self.failures if f.name == name), None)
+
+    def regularizers(self) -> dict[str, float]:
+        """The penalty coefficients: presets expanded in order, later entries overriding."""
+        out: dict[str, float] = {}
+        for r in self.regularization:
+            if r.value is None:
+                out.update(REGULARIZATION_PRESETS.get(r.name, {}))
+            else:
+                out[r.name] = r.value
+        return out
 
     def entity(self, name: str) -> EntityDecl | None:
         return next((e for e in self.entities if e.name == name), None)

@@ -275,7 +275,7 @@ class _Lowerer(ExprLowerer):
         return [
             ir.RegEntry(
                 name=str(e.children[0]),
-                value=self.signed_number(e.children[1]),
+                value=self.signed_number(e.children[1]) if e.data == "reg_entry" else None,
                 span=self.span(e),
             )
             for e in tree.children
@@ -310,6 +310,7 @@ class _Lowerer(ExprLowerer):
         aliases: list[str] = []
         roles: list[ir.RoleDecl] = []
         binds: list[ir.BindDecl] = []
+        completions: list[ir.Completion] = []
         for item in tree.children[1:]:
             data = item.data
             if data in _SINGLETON_FAILURE_FIELDS:
@@ -327,6 +328,11 @@ class _Lowerer(ExprLowerer):
                 aliases.extend(decode_string(t) for t in item.children)
             elif data == "role_decl":
                 roles.append(self.role_decl(item))
+            elif data == "completion":
+                stage, expr, *pays = item.children
+                amount = self.signed_number(pays[0].children[0]) if pays else 0.0
+                completions.append(ir.Completion(stage=self.ident(stage), expr=self.expr(expr),
+                                                 pays=amount, span=self.span(item)))
             elif data == "bind_decl":
                 body = self.subtrees(item, "bind_body")
                 binds.append(self.bind(item.children[0], body[0] if body else None, item))
@@ -335,6 +341,7 @@ class _Lowerer(ExprLowerer):
             aliases=tuple(aliases),
             roles=tuple(roles),
             binds=tuple(binds),
+            completions=tuple(completions),
             **fields,
             span=self.span(tree),
         )
@@ -367,13 +374,18 @@ class _Lowerer(ExprLowerer):
         for names in self.subtrees(head, "name_list"):
             args = tuple(self.ident(t) for t in names.children)
         gates: list[ir.GateRule] = []
+        off: list[ir.Ident] = []
         if body is not None:
             for rule in body.children:
+                if rule.data == "off_rule":
+                    off.extend(self.ident(t) for t in rule.children)
+                    continue
                 stages_tree, expr = rule.children
                 stages = None
                 if stages_tree.data == "stage_names":
                     stages = tuple(self.ident(t) for t in stages_tree.children)
                 gates.append(ir.GateRule(stages=stages, expr=self.expr(expr), span=self.span(rule)))
         return ir.BindDecl(
-            component=self.ident(comp), args=args, gates=tuple(gates), span=self.span(whole)
+            component=self.ident(comp), args=args, gates=tuple(gates), off=tuple(off),
+            span=self.span(whole),
         )

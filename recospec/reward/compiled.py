@@ -10,7 +10,6 @@ with the array backend (bit-identical, see runtime.py). ``reset(trigger_state)``
 from __future__ import annotations
 
 from collections.abc import Mapping
-from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
@@ -20,7 +19,7 @@ from recospec.compiler.roles import RoleSolver, needed_roles
 from recospec.compiler.vocabulary import vocabulary
 from recospec.descriptor.rejection import Reason, Rejection
 from recospec.engine.backends import ARRAY, SCALAR
-from recospec.engine.bound import Bound, GroundingError
+from recospec.engine.bound import GroundingError
 from recospec.engine.closures import Grounder
 from recospec.engine.requirements import NO_REQUIREMENTS, Requirements
 from recospec.engine.state import (
@@ -35,44 +34,9 @@ from recospec.engine.state import (
 from recospec.errors import DescriptorError, StateError
 from recospec.lang import ir
 from recospec.lang.analysis import reads_state
+from recospec.reward.bundle import OFF, Bundle
 from recospec.reward.output import TERM_FIELDS, RewardOutput, TermValue
 from recospec.reward.penalties import ActionPenalties
-
-
-@dataclass
-class _BoundTerm:
-    name: str
-    phi: Bound
-    gate: Bound | None
-
-
-class _Bundle:
-    """The terms bound to one concrete role assignment, for one backend."""
-
-    def __init__(self, spec: ir.Spec, task: ir.TaskDecl, plan: Plan, assignment: dict[str, str],
-                 backend):
-        self.backend = backend
-        grounder = Grounder(spec, task, backend)
-        self.assignment = dict(assignment)
-        self.terms: list[_BoundTerm] = []
-        reads = NO_REQUIREMENTS
-        for t in plan.terms:
-            args = tuple(assignment[a] if t.from_roles else a for a in t.args)
-            phi = grounder.bind_call(t.component, args)
-            gate = None
-            if t.gate is not None:
-                names = dict(zip(t.args, args)) if t.from_roles else {}
-                gate = grounder.bind(t.gate, {**assignment, **names})
-            self.terms.append(_BoundTerm(t.name, phi, gate))
-            reads = reads | phi.reads | (gate.reads if gate else NO_REQUIREMENTS)
-        self.reads = reads
-        self.keys = tuple(sorted(reads.keys))
-        self.slots = [s for bt in self.terms for b in (bt.phi, bt.gate) if b for s in b.triggers]
-
-    def measure(self, trigger_state: Mapping, *, batched: bool) -> None:
-        """Measure the at_trigger values, reading only what they need from the trigger state."""
-        for slot in self.slots:
-            slot.measure(make_view(trigger_state, slot.inner.reads.keys, batched))
 
 
 class CompiledReward:
@@ -90,7 +54,16 @@ class CompiledReward:
         failure = self.task.failure(plan.failure)
         self._failure = failure
         self._fixed = {n: r.value for n, r in plan.roles.items() if r.status == "resolved"}
-        self._needed = sorted({a for t in plan.terms if t.from_roles for a in t.args})
+        self._needed = sorted({a for t in plan.terms if t.from_roles for a in t.args}
+                              | _completion_roles(failure, plan))
+        # the stage machine (docs/rewards.md): tracked in M4 and potential, not in M2 and M3
+        self.stage_names: tuple[str, ...] = (*plan.stages, "done") if plan.stages else ()
+        self._u: Any = 0
+        # M4 pays each stage's `pays` the step it completes: paid[u] is the sum before stage u
+        self._paid = [0.0]
+        for amount in plan.pays:
+            self._paid.append(self._paid[-1] + float(amount))
+        self._paid_rows = np.asarray(self._paid)
         # roles whose filters read state are re-checked on every trigger, even when the static
         # check found a single candidate: the scene must show the failure the descriptor claims
         self._state_filtered = any(
@@ -99,9 +72,9 @@ class CompiledReward:
             if r.name in needed_roles(failure, self._needed)
         )
         self._candidates = self._candidate_assignments()
-        self._probes = [_Bundle(spec, self.task, plan, a, SCALAR) for a in self._candidates[:64]]
+        self._probes = [Bundle(spec, self.task, plan, a, SCALAR) for a in self._candidates[:64]]
         self.requirements = self._union_requirements()
-        self._groups: list[tuple[np.ndarray | None, _Bundle]] = []
+        self._groups: list[tuple[np.ndarray | None, Bundle]] = []
         self._batched: bool | None = None
         self._trigger: Mapping | None = None
         self._stream: Any = None  # step(): the last state (or its view and potentials)
@@ -185,19 +158,24 @@ class CompiledReward:
         return {n: r.value for n, r in result.roles.items()} | self._fixed
 
     def _install(self, trigger_state: Mapping | None, *, keep_history: bool = False) -> None:
+        u0 = self.plan.start
         if trigger_state is None:
-            bundle = _Bundle(self.spec, self.task, self.plan, self._fixed, SCALAR)
+            bundle = Bundle(self.spec, self.task, self.plan, self._fixed, SCALAR)
+            for latch in bundle.latches:
+                latch.seen = False
             self._groups = [(None, bundle)]
             self._batched = None
             self._stream = None
+            self._u = u0
             self.penalties.reset()
             self._ready = True
             return
         batched = is_batched(trigger_state)
         if not batched:
             assignment = self._resolve(trigger_state)
-            bundle = _Bundle(self.spec, self.task, self.plan, assignment, SCALAR)
+            bundle = Bundle(self.spec, self.task, self.plan, assignment, SCALAR)
             bundle.measure(trigger_state, batched=False)
+            self._u = bundle.start(make_view(trigger_state, bundle.keys, False), u0)
             self._groups = [(None, bundle)]
         else:
             rows: dict[tuple, list[int]] = {}
@@ -211,11 +189,19 @@ class CompiledReward:
             else:
                 rows[tuple(sorted(self._fixed.items()))] = []
             self._groups = []
+            n = batch_len(trigger_state)
+            self._u = np.full(n, u0, dtype=np.int64)
             for key, idx in rows.items():
-                bundle = _Bundle(self.spec, self.task, self.plan, dict(key), ARRAY)
-                index = np.asarray(idx)
+                bundle = Bundle(self.spec, self.task, self.plan, dict(key), ARRAY)
+                index = np.asarray(idx, dtype=np.intp)
                 sub = trigger_state if len(rows) == 1 else take_rows(trigger_state, index)
                 bundle.measure(sub, batched=True)
+                size = n if len(rows) == 1 else len(index)
+                start = bundle.start(make_view(sub, bundle.keys, True), u0, size)
+                if len(rows) == 1:
+                    self._u = start
+                else:
+                    self._u[index] = start
                 self._groups.append((None if len(rows) == 1 else index, bundle))
         self._batched = batched
         self._trigger = trigger_state if batched else None
@@ -274,36 +260,65 @@ class CompiledReward:
         return self._single(bundle, view, self._potentials(bundle, view), action, next_view,
                             self._potentials(bundle, next_view))
 
-    def _single_bundle(self) -> _Bundle:
+    def _single_bundle(self) -> Bundle:
         bundle = self._groups[0][1]
         if bundle.backend is not SCALAR:
             raise StateError("expected a batched state: the reward was reset with a batch")
         return bundle
 
     @staticmethod
-    def _potentials(bundle: _Bundle, view: dict) -> list[float]:
+    def _potentials(bundle: Bundle, view: dict) -> list[float]:
         sanitize = SCALAR.sanitize
         return [sanitize(t.phi.fn(view)) for t in bundle.terms]
 
-    def _single(self, bundle: _Bundle, view: dict, phis: list[float], action, next_view: dict,
+    def _single(self, bundle: Bundle, view: dict, phis: list[float], action, next_view: dict,
                 next_phis: list[float]) -> RewardOutput:
         ops = SCALAR
+        u = self._u
+        nu = bundle.advance(u, next_view) if self.stage_names else u
         total = 0.0
         terms: dict[str, TermValue] = {}
-        potential = self.variant == "potential"
-        for t, phi, nphi in zip(bundle.terms, phis, next_phis):
-            gate = 1.0 if t.gate is None else ops.to_float(t.gate.fn(view))
-            if potential:
-                ngate = 1.0 if t.gate is None else ops.to_float(t.gate.fn(next_view))
-                contribution = ops.sanitize(self.gamma * ngate * nphi - gate * phi)
-            else:
-                contribution = gate * (nphi - phi)
-            terms[t.name] = TermValue(phi, nphi, nphi - phi, gate, contribution)
-            total += contribution
+        gates = [bundle.gate(t, u, view) for t in bundle.terms]
+        if self.variant == "potential":
+            ngates = [bundle.gate(t, nu, next_view) for t in bundle.terms]
+            shares = _shares(bundle, u, gates, phis)
+            nshares = _shares(bundle, nu, ngates, next_phis)
+            for t, phi, nphi, g, c, nc in zip(bundle.terms, phis, next_phis, gates, shares, nshares):
+                contribution = ops.sanitize(self.gamma * nc - c)
+                terms[t.name] = TermValue(phi, nphi, nphi - phi, g, contribution)
+                total += contribution
+            staged = self.gamma * nu - u if self.stage_names else 0.0
+            rank, nrank = (u, nu) if self.stage_names else (0, 0)
+            potential = (rank + sum(shares), nrank + sum(nshares))
+        else:
+            potential = None
+            for t, phi, nphi, g in zip(bundle.terms, phis, next_phis, gates):
+                contribution = g * (nphi - phi)
+                terms[t.name] = TermValue(phi, nphi, nphi - phi, g, contribution)
+                total += contribution
+            staged = self._paid[nu] - self._paid[u] if self.stage_names else 0.0
+        total += staged
+        bundle.remember(next_view)
+        self._u = nu
         penalties = self.penalties(action, batched=False)
         for value in penalties.values():
             total -= value
-        return RewardOutput(total=ops.sanitize(total), terms=terms, penalties=penalties)
+        return RewardOutput(total=ops.sanitize(total), terms=terms, penalties=penalties,
+                            stage=self._stage_name(u), next_stage=self._stage_name(nu),
+                            stage_reward=staged, potential=potential)
+
+    def _stage_name(self, u):
+        if not self.stage_names:
+            return None
+        if isinstance(u, np.ndarray):
+            return u.copy()
+        return self.stage_names[u]
+
+    @property
+    def stage(self):
+        """The tracked stage now: its name (a single state), one index into ``stage_names``
+        per row (a batch), or None when this variant tracks no stage (M2, M3)."""
+        return self._stage_name(self._u)
 
     def step(self, action, next_state: Mapping) -> RewardOutput:
         """R(s, a_r, s') where s is the state of the last :meth:`reset` or :meth:`step`.
@@ -335,6 +350,10 @@ class CompiledReward:
         names = [t.name for t in self.plan.terms]
         fields: dict[str, dict[str, np.ndarray]] = {k: {} for k in TERM_FIELDS}
         total = np.zeros(n)
+        u_all = self._u
+        nu_all = u_all.copy()
+        staged_all = np.zeros(n)
+        phi_all, nphi_all = (np.zeros(n), np.zeros(n)) if potential else (None, None)
         for index, bundle in self._groups:
             if bundle.backend is not ARRAY:
                 raise StateError("expected a single state: the reward was reset with one")
@@ -342,16 +361,27 @@ class CompiledReward:
             sub_n = next_state if index is None else take_rows(next_state, index)
             view, next_view = make_view(sub_s, bundle.keys, True), make_view(sub_n, bundle.keys, True)
             size = n if index is None else len(index)
+            u = u_all if index is None else u_all[index]
+            nu = bundle.advance(u, next_view) if self.stage_names else u
+            phis = [full_rows(ops.sanitize(t.phi.fn(view)), size) for t in bundle.terms]
+            nphis = [full_rows(ops.sanitize(t.phi.fn(next_view)), size) for t in bundle.terms]
+            gates = [bundle.gate(t, u, view, size) for t in bundle.terms]
             sub_total = np.zeros(size)
-            for t in bundle.terms:
-                phi = full_rows(ops.sanitize(t.phi.fn(view)), size)
-                nphi = full_rows(ops.sanitize(t.phi.fn(next_view)), size)
-                gate = np.ones(size) if t.gate is None else full_rows(ops.to_float(t.gate.fn(view)), size)
-                if potential:
-                    ngate = np.ones(size) if t.gate is None else full_rows(ops.to_float(t.gate.fn(next_view)), size)
-                    contribution = ops.sanitize(self.gamma * ngate * nphi - gate * phi)
+            if potential:
+                ngates = [bundle.gate(t, nu, next_view, size) for t in bundle.terms]
+                shares = _shares(bundle, u, gates, phis, size)
+                nshares = _shares(bundle, nu, ngates, nphis, size)
+                contributions = [ops.sanitize(self.gamma * nc - c) for c, nc in zip(shares, nshares)]
+                rank, nrank = (u, nu) if self.stage_names else (np.zeros(size), np.zeros(size))
+                sub_phi, sub_nphi = rank + _sum(shares, size), nrank + _sum(nshares, size)
+                if index is None:
+                    phi_all, nphi_all = sub_phi, sub_nphi
                 else:
-                    contribution = gate * (nphi - phi)
+                    phi_all[index], nphi_all[index] = sub_phi, sub_nphi
+            else:
+                contributions = [g * (nphi - phi) for g, phi, nphi in zip(gates, phis, nphis)]
+            for t, phi, nphi, gate, contribution in zip(bundle.terms, phis, nphis, gates,
+                                                         contributions):
                 sub_total = sub_total + contribution
                 for key, value in (("phi", phi), ("next_phi", nphi), ("delta", nphi - phi),
                                    ("gate", gate), ("contribution", contribution)):
@@ -359,15 +389,27 @@ class CompiledReward:
                         fields[key][t.name] = value
                     else:
                         fields[key].setdefault(t.name, np.zeros(n))[index] = value
-            if index is None:
-                total = sub_total
+            if not self.stage_names:
+                staged = np.zeros(size)
+            elif potential:
+                staged = self.gamma * nu - u
             else:
-                total[index] = sub_total
+                staged = self._paid_rows[nu] - self._paid_rows[u]
+            sub_total = sub_total + staged
+            bundle.remember(next_view)
+            if index is None:
+                total, nu_all, staged_all = sub_total, nu, staged
+            else:
+                total[index], nu_all[index], staged_all[index] = sub_total, nu, staged
+        self._u = nu_all
         terms = {nm: TermValue(*(fields[k][nm] for k in TERM_FIELDS)) for nm in names}
         penalties = self.penalties(action, batched=True, n=n)
         for value in penalties.values():
             total = total - value
-        return RewardOutput(total=ops.sanitize(total), terms=terms, penalties=penalties)
+        return RewardOutput(total=ops.sanitize(total), terms=terms, penalties=penalties,
+                            stage=self._stage_name(u_all), next_stage=self._stage_name(nu_all),
+                            stage_reward=staged_all,
+                            potential=(phi_all, nphi_all) if potential else None)
 
     def reset_rows(self, rows, trigger_state: Mapping) -> None:
         """Re-trigger some rows of a batched reward (sub-envs of a vector env that reset).
@@ -381,6 +423,75 @@ class CompiledReward:
         rows = np.asarray(rows, dtype=np.intp)
         merged = merge_rows(self._trigger, trigger_state, rows)
         stream = self._stream
+        stage, latches = self._u.copy(), self._latch_rows()
         self._install(merged, keep_history=True)
+        keep = np.ones(len(self._u), dtype=bool)
+        keep[rows] = False
+        self._u = np.where(keep, stage, self._u)
+        self._restore_latch_rows(latches, keep)
         self._stream = merge_rows(stream, trigger_state, rows) if isinstance(stream, Mapping) else stream
         self.penalties.reset_rows(rows)
+
+    def _latch_rows(self) -> list[np.ndarray]:
+        """Each latch's memory over the whole batch (slots in bundle order)."""
+        n = len(self._u)
+        out: list[np.ndarray] = []
+        for index, bundle in self._groups:
+            for i, latch in enumerate(bundle.latches):
+                if i == len(out):
+                    out.append(np.zeros(n, dtype=bool))
+                if index is None:
+                    out[i] = np.asarray(latch.seen, dtype=bool).copy()
+                else:
+                    out[i][index] = latch.seen
+        return out
+
+    def _restore_latch_rows(self, saved: list[np.ndarray], keep: np.ndarray) -> None:
+        for index, bundle in self._groups:
+            for i, latch in enumerate(bundle.latches[: len(saved)]):
+                rows = slice(None) if index is None else index
+                latch.seen = np.where(keep[rows], saved[i][rows], latch.seen)
+
+
+def _shares(bundle: Bundle, u, gates, phis, size: int | None = None) -> list:
+    """Each term's share of progress within stage ``u`` (potential variant): its gated
+    potential clipped to [0, 1], over the number of terms on in that stage; 0 when off."""
+    stages = bundle.stages
+    if size is None:
+        if stages and u >= stages:
+            return [0.0] * len(phis)
+        on = [not (t.gates and t.gates[u] is OFF) for t in bundle.terms]
+        count = sum(on)
+        return [min(max(g * phi, 0.0), 1.0) / count if o else 0.0
+                for o, g, phi in zip(on, gates, phis)]
+    live = u < stages if stages else np.ones(size, dtype=bool)
+    on = [live & (_on_rows(t, u, stages) if t.gates else True) for t in bundle.terms]
+    count = np.zeros(size)
+    for o in on:
+        count = count + o
+    safe = np.maximum(count, 1.0)
+    return [np.where(o, np.minimum(np.maximum(g * phi, 0.0), 1.0) / safe, 0.0)
+            for o, g, phi in zip(on, gates, phis)]
+
+
+def _sum(values: list, size: int) -> np.ndarray:
+    """Sum in list order (the scalar path's order, so a row equals its single evaluation)."""
+    total = np.zeros(size)
+    for v in values:
+        total = total + v
+    return total
+
+
+def _on_rows(term, u: np.ndarray, stages: int) -> np.ndarray:
+    off = np.array([g is OFF for g in term.gates] + [True], dtype=bool)
+    return ~off[np.minimum(u, stages)]
+
+
+def _completion_roles(failure: ir.FailureDecl, plan: Plan) -> set[str]:
+    """The roles the tracked completions name (they must be settled like the terms' roles)."""
+    if not plan.completions:
+        return set()
+    from recospec.lang.analysis import referenced_names
+
+    roles = {r.name for r in failure.roles}
+    return {n for c in plan.completions if c is not None for n in referenced_names(c) & roles}

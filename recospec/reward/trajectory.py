@@ -143,6 +143,10 @@ def evaluate(reward, traj: Trajectory) -> dict:
     for t in range(len(traj.states) - 1):
         out = reward(traj.states[t], traj.actions[t], traj.states[t + 1])
         row = {"t": t, "total": out.total}
+        if out.stage is not None:
+            row["stage"], row["next_stage"] = out.stage, out.next_stage
+            row["stage_reward"] = out.stage_reward
+            totals["stage_reward"] = totals.get("stage_reward", 0.0) + out.stage_reward
         for name, term in out.terms.items():
             row[f"{name}"] = term.contribution
             row[f"{name}.gate"] = term.gate

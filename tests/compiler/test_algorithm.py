@@ -68,8 +68,10 @@ def test_paper_example_is_accepted_with_the_papers_bindings():
     assert plan.roles["obj"].candidates == ("broccoli_1", "broccoli_2", "broccoli_3")
     terms = {t.component: t for t in plan.terms}
     assert set(terms) == {"grasp", "place"}
-    assert terms["grasp"].args == ("gripper", "obj") and terms["grasp"].gate is None
-    assert terms["place"].args == ("obj", "target") and terms["place"].gate is not None
+    start = plan.start
+    assert terms["grasp"].args == ("gripper", "obj")
+    assert terms["grasp"].stage_gates[start].expr is None and not terms["grasp"].stage_gates[start].off
+    assert terms["place"].args == ("obj", "target") and terms["place"].stage_gates[start].expr is not None
 
 
 @pytest.mark.parametrize(
@@ -109,8 +111,8 @@ def test_extra_entities_are_a_candidate_pool_not_an_argument_list():
 
 def test_every_variant_compiles_from_the_same_descriptor():
     plans = {v: plan_of(veg(), BROCCOLI, variant=v) for v in VARIANTS}
-    assert all(t.gate is None for t in plans["M3"].terms)
-    assert any(t.gate is not None for t in plans["M4"].terms)
+    assert all(not t.stage_gates for t in plans["M3"].terms) and not plans["M3"].stages
+    assert any(t.gated for t in plans["M4"].terms) and plans["M4"].stages
     # M2 uses the task-level mask (dist, grasp, place) and binds, over every vegetable (E_l)
     m2 = plans["M2"].terms
     assert [t.component for t in m2] == ["dist"] * 7 + ["grasp"] * 7 + ["place"] * 7
@@ -129,7 +131,18 @@ def test_gate_selection_by_stage():
     spec = spec_of("soda_can_disposal")
     bind = spec.tasks["soda_can_disposal"].failure("fallen_can_on_table").bind_for("place")
     assert select_gate(bind, "grasp")[1] == "reach, grasp, transport"
-    assert select_gate(bind, "release") == (None, None)  # no rule for the stage: gate open
+    assert select_gate(bind, "release")[1] == "release"
+    assert select_gate(bind, "close") == (None, None)  # no rule for the stage: gate open
+
+
+def test_each_tracked_stage_has_its_gate_and_off_stages_are_off():
+    plan = plan_of(spec_of("soda_can_disposal"), _soda("fallen_can_on_table"), variant="M4")
+    assert plan.stages == ("reach", "grasp", "transport", "release")
+    gates = {t.component: t.stage_gates for t in plan.terms}
+    assert [g.off for g in gates["dist"]] == [False, False, True, True]
+    assert [g.off for g in gates["grasp"]] == [False, False, False, True]
+    assert [g.rule for g in gates["place"]] == ["reach, grasp, transport"] * 3 + ["release"]
+    assert plan.pays == (0.0, 0.0, 0.0, 1.0) and plan.completions[-1] is not None
 
 
 # ---- one negative test per code ---------------------------------------------------------------
@@ -354,7 +367,8 @@ def _soda(failure: str) -> dict:
 def test_m2_is_the_same_task_level_reward_for_every_failure():
     spec = spec_of("soda_can_disposal")
     seen = {
-        tuple((t.name, t.args, t.from_roles, t.gate) for t in plan_of(spec, _soda(f), variant="M2").terms)
+        tuple((t.name, t.args, t.from_roles, t.stage_gates)
+              for t in plan_of(spec, _soda(f), variant="M2").terms)
         for f in SODA_FAILURES
     }
     assert len(seen) == 1

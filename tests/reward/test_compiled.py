@@ -220,19 +220,16 @@ def test_potential_mode_telescopes(trajectory):
     except DescriptorError:
         return
     total = 0.0
-    first = last = None
+    outs = []
     for t in range(len(trajectory) - 1):
         out = reward(trajectory[t], None, trajectory[t + 1])
         total += gamma**t * out.total
-        phis = {k: v.gate * v.phi for k, v in out.terms.items()}
-        if first is None:
-            first = sum(phis.values())
-        last = out
+        outs.append(out)
+    for before, after in zip(outs, outs[1:]):  # Phi(s', u') of a step is Phi(s, u) of the next
+        assert after.potential[0] == pytest.approx(before.potential[1], abs=1e-9)
     T = len(trajectory) - 1
-    end = reward(trajectory[-1], None, trajectory[-1])
-    phi_T = sum(v.gate * v.phi for v in end.terms.values())
-    assert total == pytest.approx(gamma**T * phi_T - first, abs=1e-6)
-    assert last is not None
+    phi_0, phi_T = outs[0].potential[0], outs[-1].potential[1]
+    assert total == pytest.approx(gamma**T * phi_T - phi_0, abs=1e-6)
 
 
 def test_reset_rows_leaves_the_other_rows_alone():

@@ -56,20 +56,27 @@ def _print_table(report: dict, console) -> None:
     from rich.table import Table
 
     steps = report["steps"]
-    terms = [k for k in steps[0] if k not in ("t", "total") and not k.startswith("-")
-             and not k.endswith(".gate")] if steps else []
-    table = Table(title="reward per step (term contributions; gates as 0/1 in term order)")
-    for c in ("t", *terms, "gates", "penalty", "total"):
+    terms = [k for k in steps[0] if k not in ("t", "total", "stage", "next_stage", "stage_reward")
+             and not k.startswith("-") and not k.endswith(".gate")] if steps else []
+    staged = bool(steps) and "stage" in steps[0]
+    table = Table(title="reward per step (term contributions; gates as 0/1 in term order; "
+                  "stage: the tracked stage the step was scored in)")
+    stage_col = ("stage",) if staged else ()
+    paid_col = ("stage reward",) if staged else ()
+    for c in ("t", *stage_col, *terms, *paid_col, "gates", "penalty", "total"):
         table.add_column(c, justify="right", no_wrap=True)
     for row in steps:
         gates = " ".join(f"{row[f'{c}.gate']:g}" for c in terms)
         penalty = sum(v for k, v in row.items() if k.startswith("-"))
-        table.add_row(str(row["t"]), *(_fmt(row[c]) for c in terms), gates, _fmt(penalty),
-                      _fmt(row["total"]))
+        stage = (str(row["stage"]),) if staged else ()
+        paid = (_fmt(row["stage_reward"]),) if staged else ()
+        table.add_row(str(row["t"]), *stage, *(_fmt(row[c]) for c in terms), *paid, gates,
+                      _fmt(penalty), _fmt(row["total"]))
     totals = report["totals"]
     penalty = sum(v for k, v in totals.items() if k.startswith("-"))
-    table.add_row("sum", *(_fmt(totals.get(c, 0.0)) for c in terms), "", _fmt(penalty),
-                  _fmt(totals["total"]))
+    table.add_row("sum", *(("",) if staged else ()), *(_fmt(totals.get(c, 0.0)) for c in terms),
+                  *((_fmt(totals.get("stage_reward", 0.0)),) if staged else ()), "",
+                  _fmt(penalty), _fmt(totals["total"]))
     console.print(table)
     console.print("bindings: " + "; ".join(", ".join(f"{k}={v}" for k, v in b.items())
                                           for b in report["bindings"]))

@@ -223,7 +223,8 @@ class _Printer(Layout):
         if t.mask is not None:
             body.append((4, t.mask, partial(self.mask_decl, t.mask)))
         if t.regularization:
-            items = [(f"{r.name} = {number(r.value)}", self.origin(r)) for r in t.regularization]
+            items = [(r.name if r.value is None else f"{r.name} = {number(r.value)}",
+                      self.origin(r)) for r in t.regularization]
             body.append((4, None, partial(self.listing, head="regularize", items=items,
                                           origin=items[0][1])))
         if t.success is not None:
@@ -316,6 +317,7 @@ class _Printer(Layout):
         if f.stages:
             items = [(s.name, self.origin(s)) for s in f.stages]
             body.append((0, None, partial(self.listing, head="stages", items=items, origin=items[0][1])))
+        body += [(0, c, partial(self.completion, c)) for c in f.completions]
         body += [(0, r, partial(self.role_decl, r)) for r in f.roles]
         if f.mask is not None:
             body.append((0, f.mask, partial(self.mask_decl, f.mask)))
@@ -338,8 +340,18 @@ class _Printer(Layout):
 
     def bind_decl(self, b: ir.BindDecl, indent: int, blank: bool) -> None:
         """A failure's bind; a task-level bind has no body in the grammar (see task_decl)."""
-        body: list[Entry] = [(0, g, partial(self.gate_rule, g)) for g in b.gates]
+        body: list[Entry] = []
+        if b.off:
+            items = [(s.name, self.origin(s)) for s in b.off]
+            body.append((0, None, partial(self.listing, head="off", items=items, origin=items[0][1])))
+        body += [(0, g, partial(self.gate_rule, g)) for g in b.gates]
         self.block(indent, _bind_head(b), b, body, blank=blank)
+
+    def completion(self, c: ir.Completion, indent: int, blank: bool) -> None:
+        atoms = prefixed(f"complete {c.stage.name} when ", self.atoms(c.expr))
+        if c.pays:
+            atoms = [*atoms[:-1], (atoms[-1][0] + f" pays {number(c.pays)}", atoms[-1][1])]
+        self.stmt(indent, [atoms], self.origin(c), blank=blank)
 
     def gate_rule(self, g: ir.GateRule, indent: int, blank: bool) -> None:
         if g.stages is not None and not g.stages:

@@ -12,7 +12,7 @@ from __future__ import annotations
 from recospec.lang import ir
 from recospec.lang.builtins import BUILTINS, Builtin
 from recospec.lang.diagnostics import Diagnostic
-from recospec.lang.lint.callgraph import at_trigger_users
+from recospec.lang.lint.callgraph import at_trigger_users, builtin_users
 from recospec.lang.lint.report import did_you_mean, error, ordinal
 from recospec.lang.lint.scopes import Scope, Symbol
 from recospec.lang.lint.sites import expression_sites
@@ -54,6 +54,7 @@ class ExprChecker:
         self.functions = spec.functions
         self.kinds = spec.kinds
         self.trigger_users = at_trigger_users(spec)
+        self.latch_users = builtin_users(spec, frozenset({"latched"}))
         self.out: list[Diagnostic] = []
 
     def check(self, expr: ir.Expr, scope: Scope, expected: Type) -> list[Diagnostic]:
@@ -282,6 +283,11 @@ class ExprChecker:
         if e.func == "at_trigger":
             self.check_at_trigger(e, scope, in_trigger)
             in_trigger = True
+        if (e.func == "latched" or e.func in self.latch_users) and not scope.at_trigger_allowed:
+            what = "one" if e.func == "latched" else f"a call to '{e.func}', which uses latched"
+            self.report("misplaced-latched", f"expected no latched in {scope.context}, found {what}",
+                        e, "latched remembers the steps since the trigger: use it in gates, gate "
+                        "rules, completions, components and defs")
         args = [self.infer(a, scope, in_trigger) for a in e.args]
         if builtin is not None:
             return self.builtin_call(e, builtin, args)

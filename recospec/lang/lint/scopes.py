@@ -3,6 +3,8 @@
 - a function body (component, gate, def) sees only its parameters, and no quantifier;
 - a role's ``where`` / ``choose`` sees the roles declared so far (the role itself included),
   shadowing the task's entities, and the task's classes as quantifier domains;
+- a failure's ``complete STAGE when ...`` sees every role of the failure, shadowing the task's
+  entities (the roles it names are filled like those the binds name);
 - a bind's ``gate`` rule sees the roles that bind passes to its component, shadowing the task's
   entities; another role of the failure is hidden (a gate binds the same grounded entities as
   its component), unless a task entity of that name exists, which it then names;
@@ -173,6 +175,19 @@ def gate_scope(task: ir.TaskDecl, failure: ir.FailureDecl, bind: ir.BindDecl) ->
         context=f"the gate of {bind_text(bind)} in failure '{failure.name}'",
         symbols=symbols,
         hidden=hidden,
+        classes=task_classes(task),
+    )
+
+
+def completion_scope(task: ir.TaskDecl, failure: ir.FailureDecl, c: ir.Completion) -> Scope:
+    """The scope of ``complete STAGE when ...``: every role of the failure, then task entities."""
+    symbols = task_symbols(task)
+    for r in failure.roles:
+        symbols[r.name] = role_symbol(r)
+    return Scope(
+        what=f"a role of failure '{failure.name}' or an entity of task '{task.name}'",
+        context=f"the completion of stage '{c.stage.name}' in failure '{failure.name}'",
+        symbols=symbols,
         classes=task_classes(task),
     )
 

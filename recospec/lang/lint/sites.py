@@ -49,6 +49,8 @@ def failure_sites(task: ir.TaskDecl, failure: ir.FailureDecl) -> Iterator[Site]:
     for bind in failure.binds:
         for rule in bind.gates:
             yield Site(rule.expr, scopes.gate_scope(task, failure, bind), BOOL, task, failure)
+    for c in failure.completions:
+        yield Site(c.expr, scopes.completion_scope(task, failure, c), BOOL, task, failure)
 
 
 def expression_sites(spec: ir.Spec) -> Iterator[Site]:

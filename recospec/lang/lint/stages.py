@@ -1,4 +1,6 @@
-"""Rule: stage names in a failure's ``stages`` and in gate rules are stages of the task.
+"""Rule: stage names in a failure's ``stages``, its ``complete`` clauses, and in gate and ``off``
+rules are stages of the task; a ``complete`` or ``off`` stage is one the failure allows, and a
+stage has at most one ``complete``.
 
 Two warnings go with it: a gate rule for a stage its failure never allows can never apply
 (``unreachable-gate``), and a stage already covered by an earlier rule of the same bind never
@@ -23,8 +25,44 @@ def diagnose(spec: ir.Spec) -> list[Diagnostic]:
         stages = [s.name for s in task.stages]
         for failure in task.failures:
             out += [_undefined(task, stages, s) for s in failure.stages if s.name not in stages]
+            out += _completions(task, stages, failure)
             for bind in failure.binds:
                 out += _gate_rules(task, stages, failure, bind)
+                out += [_stage_of_failure(task, stages, failure, s, "off") for s in bind.off]
+    return [d for d in out if d is not None]
+
+
+def _stage_of_failure(task, stages, failure, ident, what: str) -> Diagnostic | None:
+    """A ``complete`` or ``off`` stage must be one the failure lists (it moves through those)."""
+    if ident.name not in stages:
+        return _undefined(task, stages, ident)
+    allowed = [s.name for s in failure.stages]
+    if ident.name in allowed:
+        return None
+    return error(
+        "undefined-stage",
+        f"expected a stage failure '{failure.name}' allows ({names_text(allowed)}) after "
+        f"'{what}', found '{ident.name}'",
+        ident,
+        f"add '{ident.name}' to the failure's stages, or drop it here",
+    )
+
+
+def _completions(task, stages, failure: ir.FailureDecl) -> list[Diagnostic | None]:
+    out: list[Diagnostic | None] = []
+    seen: dict[str, int] = {}
+    for c in failure.completions:
+        out.append(_stage_of_failure(task, stages, failure, c.stage, "complete"))
+        name = c.stage.name
+        if name in seen:
+            out.append(error(
+                "duplicate-name",
+                f"expected one `complete {name}` in failure '{failure.name}', found another "
+                f"(first on line {seen[name]})",
+                c,
+                "a stage completes when one predicate holds: join the two with `or`",
+            ))
+        seen.setdefault(name, c.span.line if c.span else 0)
     return out
 
 

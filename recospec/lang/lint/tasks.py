@@ -60,7 +60,19 @@ def _numbers(task: ir.TaskDecl) -> list[Diagnostic]:
     mc = task.min_confidence
     if mc is not None and not 0 <= mc <= 1:
         out.append(_out_of_range("min_confidence in [0, 1]", mc, task))
+    for failure in task.failures:
+        out += [_out_of_range(f"a non-negative amount after `pays` for stage '{c.stage.name}'",
+                              c.pays, c) for c in failure.completions if c.pays < 0]
     for reg in task.regularization:
+        if reg.value is None:
+            if reg.name not in ir.REGULARIZATION_PRESETS:
+                out.append(error(
+                    "unknown-regularizer",
+                    f"expected a regularizer preset ({names_text(ir.REGULARIZATION_PRESETS)}) "
+                    f"or `name = value`, found '{reg.name}'",
+                    reg,
+                ))
+            continue
         if reg.name not in REGULARIZERS:
             out.append(
                 error(

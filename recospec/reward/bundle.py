@@ -1,0 +1,129 @@
+"""A plan grounded in one role assignment: its terms, their gate in each stage, the completions.
+
+The stage machine (docs/rewards.md) is here: the tracked stage ``u`` (an int, or one per batch
+row) picks each term's gate; after a step, ``advance`` moves ``u`` forward through every stage
+whose completion holds on the next state, never back; the ``latched`` memories see every state
+the reward scores. Single states use the scalar backend, batches the array one, with the same
+operations in the same order, so a batch row equals the single evaluation of that row.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from dataclasses import dataclass
+
+import numpy as np
+
+from recospec.compiler.plan import Plan
+from recospec.engine.backends import ARRAY, SCALAR
+from recospec.engine.bound import Bound
+from recospec.engine.closures import Grounder
+from recospec.engine.requirements import NO_REQUIREMENTS
+from recospec.engine.state import full_rows, make_view
+from recospec.lang import ir
+
+OFF = "off"  # a term's gate in a stage where it is off: it neither pays nor costs
+
+
+@dataclass
+class BoundTerm:
+    name: str
+    phi: Bound
+    gates: tuple  # per tracked stage: OFF, None (always on), or the bound gate; () untracked
+
+
+class Bundle:
+    """The terms of a plan grounded in one concrete role assignment, for one backend."""
+
+    def __init__(self, spec: ir.Spec, task: ir.TaskDecl, plan: Plan, assignment: dict[str, str],
+                 backend):
+        self.backend = backend
+        grounder = Grounder(spec, task, backend)
+        self.assignment = dict(assignment)
+        self.terms: list[BoundTerm] = []
+        bounds: list[Bound] = []
+        for t in plan.terms:
+            args = tuple(assignment[a] if t.from_roles else a for a in t.args)
+            phi = grounder.bind_call(t.component, args)
+            names = {**assignment, **(dict(zip(t.args, args)) if t.from_roles else {})}
+            gates = []
+            for g in t.stage_gates:
+                if g.off:
+                    gates.append(OFF)
+                elif g.expr is None:
+                    gates.append(None)
+                else:
+                    gates.append(grounder.bind(g.expr, names))
+            self.terms.append(BoundTerm(t.name, phi, tuple(gates)))
+            bounds += [phi, *(g for g in gates if isinstance(g, Bound))]
+        self.completions = [None if c is None else grounder.bind(c, assignment)
+                            for c in plan.completions]
+        bounds += [c for c in self.completions if c is not None]
+        reads = NO_REQUIREMENTS
+        for b in bounds:
+            reads = reads | b.reads
+        self.reads = reads
+        self.keys = tuple(sorted(reads.keys))
+        self.slots = [s for b in bounds for s in b.triggers]
+        self.latches = list(dict.fromkeys(s for b in bounds for s in b.latches))
+        self.stages = len(plan.completions)
+
+    # ---- the trigger ------------------------------------------------------------------
+
+    def measure(self, trigger_state: Mapping, *, batched: bool) -> None:
+        """Measure the at_trigger values, reading only what they need from the trigger state."""
+        for slot in self.slots:
+            slot.measure(make_view(trigger_state, slot.inner.reads.keys, batched))
+
+    def start(self, view: dict, u0: int, size: int | None = None):
+        """The stage machine at the trigger: latches from the trigger state, then ``u0``
+        advanced through every completion that already holds there."""
+        for latch in self.latches:
+            latch.reset(view, self.backend)
+        if self.backend is SCALAR:
+            return self.advance(u0, view)
+        return self.advance(np.full(size, u0, dtype=np.int64), view)
+
+    # ---- one step ----------------------------------------------------------------------
+
+    def gate(self, term: BoundTerm, u, view: dict, size: int | None = None):
+        """The term's gate in stage ``u`` (per row for a batch): 1 untracked, 0 once done."""
+        if self.backend is SCALAR:
+            if not term.gates:
+                return 1.0
+            g = term.gates[u] if u < self.stages else OFF
+            if g is OFF:
+                return 0.0
+            return 1.0 if g is None else SCALAR.to_float(g.fn(view))
+        if not term.gates:
+            return np.ones(size)
+        out = np.zeros(size)
+        for i in np.unique(u[u < self.stages]).tolist():
+            g = term.gates[i]
+            if g is OFF:
+                continue
+            value = np.ones(size) if g is None else full_rows(ARRAY.to_float(g.fn(view)), size)
+            out = np.where(u == i, value, out)
+        return out
+
+    def advance(self, u, next_view: dict):
+        """The stage after a step: forward through each stage whose completion holds, in order."""
+        if self.backend is SCALAR:
+            while u < self.stages:
+                c = self.completions[u]
+                if c is None or not c.fn(next_view):
+                    break
+                u += 1
+            return u
+        for i in range(self.stages):  # ascending: a row may complete several stages at once
+            c = self.completions[i]
+            if c is None or not bool(np.any(u == i)):
+                continue
+            done = np.asarray(c.fn(next_view), dtype=bool)
+            u = np.where((u == i) & done, i + 1, u)
+        return u
+
+    def remember(self, next_view: dict) -> None:
+        """Every ``latched`` memory sees the state just scored."""
+        for latch in self.latches:
+            latch.update(next_view, self.backend)
