@@ -56,7 +56,8 @@ def main() -> None:
     print("last step, term by term:")
     for key, value in info.items():
         if key.startswith("reco/"):
-            print(f"  {key:32} {float(value): .5f}")
+            shown = value if isinstance(value, str) else f"{float(value): .5f}"
+            print(f"  {key:32} {shown}")
 
     # ---- the same reward without a wrapper ----------------------------------------------
     plain = gym.make("FetchPickAndPlace-v4")

@@ -110,8 +110,10 @@ class ResidualRecoveryEnv(gym.Env):
         self._q0 = 0.0
 
     def _residual(self, _composed) -> np.ndarray:
-        """What the reward's action penalties read: the clipped residual a_r, not the sum."""
-        return self._a_r
+        """What the reward's action penalties read: the executed residual, beta * scale * a_r
+        with a_r clipped to [-1, 1] (Eq. 1's residual term, in the env's action units), not
+        the composed action. The spec's coefficients are thus relative to the action scale."""
+        return self._scale * self._a_r
 
     def _observe(self, raw) -> dict:
         a_b, latent = self.base.act(raw)

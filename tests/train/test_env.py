@@ -44,15 +44,16 @@ def test_episodes_start_from_the_failure_state(failure):
     np.testing.assert_array_equal(obs["latent"], obs["state"][:8])
 
 
-def test_action_is_eq1_and_penalties_read_the_residual():
+def test_action_is_eq1_and_penalties_read_the_executed_residual():
     env, reward = make()
     env.reset(seed=1)
     rng = np.random.default_rng(0)
     prev = np.zeros(4)
+    scale = env.scales.array()
     for _ in range(5):
         a_r = rng.uniform(-2, 2, 4)  # outside [-1, 1]: clipped before it is scaled and penalized
         _, r, _, _, info = env.step(a_r)
-        clipped = np.clip(a_r, -1, 1)
+        clipped = scale * np.clip(a_r, -1, 1)  # beta * scale * a_r: what Eq. 1 adds to a_b
         assert info["reco/penalty/residual"] == pytest.approx(reward.penalties.lambda1 * np.sum(clipped**2))
         assert info["reco/penalty/smoothness"] == pytest.approx(
             reward.penalties.lambda2 * np.sum((clipped - prev) ** 2))
@@ -62,7 +63,7 @@ def test_action_is_eq1_and_penalties_read_the_residual():
             reward.penalties.sign_flip * np.sum(clipped * prev < 0))
         terms = sum(v for k, v in info.items() if k.endswith("/contribution"))
         penalties = sum(v for k, v in info.items() if k.startswith("reco/penalty/"))
-        assert r == pytest.approx(terms - penalties)
+        assert r == pytest.approx(terms + info.get("reco/stage_reward", 0.0) - penalties)
         assert penalties > 0
         prev = clipped
 

@@ -83,7 +83,7 @@ def test_existing_entry_is_not_overwritten(trained):
 
 def test_changed_spec_is_refused(trained, tmp_path):
     lib, entry = trained
-    text = SPEC_FILE.read_text().replace("lambda1 = 0.01", "lambda1 = 0.02")
+    text = SPEC_FILE.read_text().replace("regularize paper", "regularize paper, lambda1 = 0.02")
     assert text != SPEC_FILE.read_text()
     changed = tmp_path / "soda_can_disposal.reco"
     changed.write_text(text)
