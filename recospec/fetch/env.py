@@ -24,12 +24,14 @@ from gymnasium.envs.mujoco import MujocoEnv
 
 from recospec.errors import UsageError
 from recospec.fetch.assets import fetch_scene_file
+from recospec.fetch.collisions import filter_robot_collisions
 from recospec.fetch.entities import ENTITY_MAPS
-from recospec.fetch.failures import failure_plan
+from recospec.fetch.failures import FAILURES, failure_plan
 from recospec.fetch.observation import obs_layout
 from recospec.fetch.placement import PlacementError
 from recospec.fetch.plan import SETTLE_STEPS, SettleError, execute
 from recospec.fetch.rendering import ensure_offscreen_gl
+from recospec.fetch.reset_cache import RESET_CACHE, ResetCache, model_fingerprint, restore, save
 from recospec.fetch.scenes import SCENES
 from recospec.fetch.sim import N_SUBSTEPS, FetchDriver, reset_to_home
 from recospec.fetch.spec import task_metrics
@@ -48,7 +50,8 @@ class FetchTaskEnv(MujocoEnv):
 
     def __init__(self, render_mode: str | None = None, width: int = 480, height: int = 480,
                  camera_name: str | None = None, default_camera_config: dict | None = None,
-                 settle_steps: int = SETTLE_STEPS):
+                 settle_steps: int = SETTLE_STEPS, collision_filter: bool = True,
+                 reset_cache: ResetCache | None = RESET_CACHE):
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
             raise UsageError(
                 f"expected render_mode None or one of {self.metadata['render_modes']}, "
@@ -56,8 +59,14 @@ class FetchTaskEnv(MujocoEnv):
             )
         if render_mode is not None:
             ensure_offscreen_gl()
+        if reset_cache is not None and not isinstance(reset_cache, ResetCache):
+            raise UsageError(f"expected reset_cache a ResetCache or None, found "
+                             f"{type(reset_cache).__name__}")
         self.task = TASKS[self.task_name]
         self.settle_steps = int(settle_steps)
+        self.collision_filter = bool(collision_filter)
+        self.reset_cache = reset_cache
+        self.reset_cached = False  # whether the last reset was restored from the cache
         super().__init__(
             str(fetch_scene_file()), N_SUBSTEPS, observation_space=None, render_mode=render_mode,
             width=width, height=height, camera_name=camera_name,
@@ -78,7 +87,11 @@ class FetchTaskEnv(MujocoEnv):
 
     # -- MujocoEnv hooks ---------------------------------------------------------------------
     def _initialize_simulation(self):
-        model = SCENES[self.task_name]().compile()
+        spec = SCENES[self.task_name]()
+        if self.collision_filter:
+            filter_robot_collisions(spec)
+        model = spec.compile()
+        self._fingerprint = model_fingerprint(model) if self.reset_cache is not None else ""
         model.vis.global_.offwidth = max(model.vis.global_.offwidth, self.width)
         model.vis.global_.offheight = max(model.vis.global_.offheight, self.height)
         data = mujoco.MjData(model)
@@ -99,6 +112,16 @@ class FetchTaskEnv(MujocoEnv):
         failure = options.pop("failure", None)
         if options:
             raise UsageError(f"expected reset options among ['failure'], found {sorted(options)}")
+        key = None
+        known = failure is None or (isinstance(failure, str) and failure in FAILURES[self.task_name])
+        if seed is not None and self.reset_cache is not None and known:  # else: as ever, raise
+            key = (self.task_name, failure, int(seed), self.settle_steps, self._fingerprint)
+            saved = self.reset_cache.get(key)
+            if saved is not None:
+                self.reset_info = restore(saved, self.model, self.data, self.np_random)
+                self.reset_cached = True
+                return self._get_obs(), {**self.reset_info, **self.metrics_info()}
+        self.reset_cached = False
         error: Exception | None = None
         for _ in range(RESET_ATTEMPTS):
             self._restore_home()
@@ -108,11 +131,14 @@ class FetchTaskEnv(MujocoEnv):
                     plan = self.task.nominal(self.task, self.np_random)
                 else:
                     plan = failure_plan(self.task, failure, self.np_random)
-                execute(self.driver, plan, self.task.objects, self.settle_steps)
+                snapshot = execute(self.driver, plan, self.task.objects, self.settle_steps)
             except (PlacementError, SettleError) as exc:
                 error = exc
                 continue
             self.reset_info = {"failure": None, **plan.info}
+            if key is not None and snapshot is not None:
+                self.reset_cache.put(key, save(snapshot, self.model.geom_rgba, self.np_random,
+                                               self.reset_info))
             return self._get_obs(), {**self.reset_info, **self.metrics_info()}
         raise RuntimeError(f"{self.task_name}: no settled reset in {RESET_ATTEMPTS} tries: {error}")
 

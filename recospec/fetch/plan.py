@@ -16,7 +16,7 @@ import numpy as np
 from recospec.fetch.entities import FINGER_BODIES
 from recospec.fetch.objects import ObjectKind
 from recospec.fetch.placement import Pose
-from recospec.fetch.sim import CLOSED, OPEN, FetchDriver
+from recospec.fetch.sim import CLOSED, INTEGRATION, OPEN, FetchDriver
 from recospec.gym.contact_table import ContactTable, geoms_of_bodies
 
 SETTLE_STEPS = 12  # env steps (0.48 s) with the gripper still
@@ -43,8 +43,13 @@ class SettleError(RuntimeError):
 
 
 def execute(driver: FetchDriver, plan: Plan, objects: dict[str, ObjectKind],
-            settle_steps: int = SETTLE_STEPS) -> None:
-    """Bring the simulation (already at the home state) into ``plan``'s state, settled."""
+            settle_steps: int = SETTLE_STEPS) -> np.ndarray | None:
+    """Bring the simulation (already at the home state) into ``plan``'s state, settled.
+
+    Returns the integration state one substep before the end (see :meth:`FetchDriver.hold`):
+    what a reset cache keeps to replay the settled state bit for bit; ``None`` when
+    ``settle_steps`` is 0 (no hold to take it from).
+    """
     model, data = driver.model, driver.data
     if plan.grip is not None:
         driver.travel(plan.grip, OPEN)
@@ -58,10 +63,12 @@ def execute(driver: FetchDriver, plan: Plan, objects: dict[str, ObjectKind],
         quat = plan.held_quat if plan.held_quat is not None else np.array([1.0, 0, 0, 0])
         _close_on(driver, plan.held, hold_at - [0, 0, plan.held_drop], quat)
     fingers = CLOSED if plan.held is not None else plan.fingers
-    driver.hold(hold_at, fingers, settle_steps)
+    snapshot = np.empty(mujoco.mj_stateSize(model, INTEGRATION)) if settle_steps > 0 else None
+    driver.hold(hold_at, fingers, settle_steps, snapshot=snapshot)
     speed = max_free_speed(model, data, objects)
     if not np.isfinite(data.qpos).all() or speed > MAX_SETTLED_SPEED:
         raise SettleError(f"objects still moving at {speed:.3f} m/s after {settle_steps} steps")
+    return snapshot
 
 
 def _close_on(driver: FetchDriver, name: str, pos, quat, max_substeps: int = 200) -> None:

@@ -23,6 +23,8 @@ FINGER_JOINTS = ("robot0:l_gripper_finger_joint", "robot0:r_gripper_finger_joint
 #: Initial joint values of FetchPickAndPlace (the base slides place the robot by the table).
 INITIAL_QPOS = {"robot0:slide0": 0.405, "robot0:slide1": 0.48, "robot0:slide2": 0.0}
 OPEN, CLOSED = 1.0, -1.0
+#: The whole state MuJoCo integrates from (what a saved reset restores).
+INTEGRATION = mujoco.mjtState.mjSTATE_INTEGRATION
 
 
 class FetchDriver:
@@ -60,13 +62,25 @@ class FetchDriver:
         mujoco.mju_quat2Mat(mat, GRIPPER_QUAT)
         return mat.reshape(3, 3) @ self.model.site_pos[self.grip_site]
 
-    def hold(self, grip_target, fingers: float, steps: int) -> None:
-        """Keep the mocap still at ``grip_target`` while the fingers get ``fingers`` each step."""
+    def hold(self, grip_target, fingers: float, steps: int,
+             snapshot: np.ndarray | None = None) -> None:
+        """Keep the mocap still at ``grip_target`` while the fingers get ``fingers`` each step.
+
+        ``snapshot`` (an array of ``mj_stateSize(model, mjSTATE_INTEGRATION)``) receives the
+        integration state before the very last substep: setting it and taking that one substep
+        reproduces the data exactly as this call leaves it, derived quantities included (they lag
+        the state by one substep after ``mj_step``, which a restored state alone would not).
+        """
         self.data.mocap_pos[self.mocap] = np.asarray(grip_target) - self.grip_offset()
         self.data.mocap_quat[self.mocap] = GRIPPER_QUAT
-        for _ in range(steps):
+        for i in range(steps):
             self.data.ctrl[self.finger_ctrl] = self.data.qpos[self.finger_qpos] + fingers
-            mujoco.mj_step(self.model, self.data, nstep=N_SUBSTEPS)
+            if snapshot is not None and i == steps - 1:
+                mujoco.mj_step(self.model, self.data, nstep=N_SUBSTEPS - 1)
+                mujoco.mj_getState(self.model, self.data, snapshot, INTEGRATION)
+                mujoco.mj_step(self.model, self.data)
+            else:
+                mujoco.mj_step(self.model, self.data, nstep=N_SUBSTEPS)
 
     def move_to(self, target, fingers: float, gain: float = 10.0, max_steps: int = 80,
                 tol: float = 0.004) -> bool:
