@@ -1,6 +1,6 @@
 """Steps per second of the three task envs next to FetchPickAndPlace-v4, in one run.
 
-Run: ``python benchmarks/bench_fetch_envs.py [--steps 1500] [--episode 50]``
+Run: ``python benchmarks/bench_fetch_envs.py [--steps 1500] [--episode 50] [--part all]``
 
 All four envs (each under the same ``gym.make`` wrappers) step on the same seeded random
 actions, interleaved step by step, so a slow moment of a loaded machine hits each alike;
@@ -8,6 +8,10 @@ episodes end after ``--episode`` steps and the resets are timed apart (a recospe
 each env's median step time, steps/s and its ratio to FetchPickAndPlace-v4; then the reset
 cost, nominal and into each failure. Absolute numbers depend on the machine; the ratios are
 the result.
+
+Then (``--part recovery``, or ``all``) the training env, ``ResidualRecoveryEnv``, before and
+after the speed work (the collision filter, the reset cache, the pool of training scenes), side
+by side: see ``benchmarks/recovery_env_speed.py``. ``--part raw`` runs only the first part.
 """
 
 from __future__ import annotations
@@ -20,6 +24,7 @@ import gymnasium as gym
 import gymnasium_robotics
 import numpy as np
 from bench_wrapper import timed_steps  # the same step-interleaved timing as the wrapper bench
+from recovery_env_speed import report as recovery_report
 
 import recospec.fetch
 from recospec.fetch.failures import FAILURES
@@ -41,11 +46,28 @@ def main() -> None:
     parser.add_argument("--steps", type=int, default=1500)
     parser.add_argument("--episode", type=int, default=50)
     parser.add_argument("--resets", type=int, default=5, help="seeds per reset timing")
+    parser.add_argument("--part", choices=("all", "raw", "recovery"), default="all")
+    parser.add_argument("--recovery-task", default="soda_can_disposal")
+    parser.add_argument("--recovery-failure", default="fallen_can_on_table")
+    parser.add_argument("--recovery-episodes", type=int, default=30,
+                        help="episodes per variant in each phase (cold, warm)")
+    parser.add_argument("--recovery-steps", type=int, default=100, help="episode length")
+    parser.add_argument("--run-episodes", type=int, default=1638,
+                        help="training run length for the simulated hit rate")
     args = parser.parse_args()
+    if args.part != "recovery":
+        raw_envs(args)
+    if args.part != "raw":
+        recovery_report(args.recovery_task, args.recovery_failure, args.recovery_episodes,
+                        args.recovery_steps, args.run_episodes)
 
+
+def raw_envs(args) -> None:
     gym.register_envs(gymnasium_robotics)
     ids = [BASELINE, *recospec.fetch.ENV_IDS.values()]
-    envs = {i: gym.make(i, max_episode_steps=args.episode) for i in ids}  # same wrappers for all
+    # the same wrappers for all; no reset cache, so that the reset costs below are real resets
+    envs = {i: gym.make(i, max_episode_steps=args.episode,
+                        **({} if i == BASELINE else {"reset_cache": None})) for i in ids}
     actions = np.random.default_rng(0).uniform(-1, 1, (args.steps, 4)).astype(np.float32)
     seconds = timed_steps(envs, actions)
 

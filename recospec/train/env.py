@@ -8,6 +8,10 @@ policy acts on every step; the agent's action is the residual a_r, composed as i
 the compiled reward of the chosen variant, reset on the trigger state (the reset state) through
 :class:`recospec.gym.RecoRewardWrapper`, with the spec's regularization read from a_r.
 
+Episodes start from a finite pool of scenes (:data:`TRAINING_SCENE_SEEDS`, disjoint from the
+evaluation's), so that the task env's reset cache restores a scene it has settled before instead
+of driving the arm there again.
+
 Observations are a ``Dict``: ``"latent"``, the base policy's h_t (all the actor sees), and
 ``"state"``, the simulator observation (the critic's extra input: asymmetric actor-critic).
 """
@@ -15,7 +19,7 @@ Observations are a ``Dict``: ``"latent"``, the base policy's h_t (all the actor 
 from __future__ import annotations
 
 import copy
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from typing import Any, ClassVar
 
 import gymnasium as gym
@@ -27,6 +31,13 @@ from recospec.ports import BasePolicy
 from recospec.train.residual import ResidualScales, compose_action
 
 RESET_TRIES = 4
+#: The scenes training episodes start from: a finite pool of env seeds, so that the Fetch envs'
+#: reset cache (recospec/fetch/reset_cache.py) hits once a run has seen them, instead of a new
+#: scene every episode. 512 scenes per failure; about 70% of the resets of a 1600-episode run hit
+#: (docs/training.md, "Training scenes"). Disjoint from evaluation's scenes: ``recospec
+#: evaluate`` uses seeds seed0 + i, and seed0 + i + k * 1_000_003 as substitutes (seed0 10_000
+#: by default), all far below 2**30.
+TRAINING_SCENE_SEEDS = range(2**30, 2**30 + 512)
 
 
 def flat_state(obs: Any) -> np.ndarray:
@@ -49,6 +60,22 @@ def default_adapter(env: gym.Env):
     return task_adapter(task)
 
 
+def _checked_seeds(seeds: Sequence[int] | None) -> Sequence[int] | None:
+    if seeds is None:
+        return None
+    if isinstance(seeds, (str, bytes)) or not isinstance(seeds, Sequence) or not seeds:
+        raise UsageError(f"expected scene_seeds a non-empty sequence of ints or None, "
+                         f"found {seeds!r}")
+    if isinstance(seeds, range):  # checked without walking it
+        bad = [min(seeds)] if min(seeds) < 0 else []
+    else:
+        bad = [x for x in seeds
+               if isinstance(x, bool) or not isinstance(x, (int, np.integer)) or x < 0]
+    if bad:
+        raise UsageError(f"expected scene seeds that are ints >= 0, found {bad[:3]!r}")
+    return seeds
+
+
 class ResidualRecoveryEnv(gym.Env):
     """Residual recovery from one failure with one compiled reward (see the module docstring).
 
@@ -65,6 +92,11 @@ class ResidualRecoveryEnv(gym.Env):
             the failure (its role filters), for a reward that does not check that itself: M2's
             task-level terms bind no failure roles, so without it M2 would train on scenes that
             M3 and M4 redraw. The trainer passes the failure's M3 reward for M2.
+        scene_seeds: the env seeds episodes start from (default :data:`TRAINING_SCENE_SEEDS`);
+            each reset draws one with this env's generator (seeded by ``reset(seed=...)``), and
+            a seed whose scene was refused once is not drawn again. ``None``: the old scheme,
+            ``reset(seed=s)`` starts scene ``s`` and a reset without a seed continues the task
+            env's own generator, a new scene every episode (which a reset cache cannot reuse).
     """
 
     metadata: ClassVar[dict] = {"render_modes": []}
@@ -72,7 +104,7 @@ class ResidualRecoveryEnv(gym.Env):
     def __init__(self, env: gym.Env, base: BasePolicy, reward: Any, *, failure: str | None,
                  adapter: Any = None, scales: ResidualScales | None = None,
                  metrics: Any = None, state_fn: Callable[[Any], np.ndarray] = flat_state,
-                 scene_check: Any = None):
+                 scene_check: Any = None, scene_seeds: Sequence[int] | None = TRAINING_SCENE_SEEDS):
         from recospec.gym.reward_wrapper import RecoRewardWrapper
 
         if not isinstance(base, BasePolicy):
@@ -81,6 +113,8 @@ class ResidualRecoveryEnv(gym.Env):
             raise UsageError(f"expected a Box action space, found {env.action_space}")
         self.base = base
         self.failure = failure
+        self.scene_seeds = _checked_seeds(scene_seeds)
+        self._refused: set[int] = set()
         self.metrics = metrics
         self.state_fn = state_fn
         self.scales = scales or ResidualScales.for_space(env.action_space)
@@ -131,7 +165,10 @@ class ResidualRecoveryEnv(gym.Env):
             opts["failure"] = failure
         error: Exception | None = None
         for attempt in range(RESET_TRIES):
-            s = seed if attempt == 0 else int(self.np_random.integers(2**31 - 1))
+            if self.scene_seeds is not None:
+                s = self._draw_scene()
+            else:
+                s = seed if attempt == 0 else int(self.np_random.integers(2**31 - 1))
             try:
                 raw, info = self.inner.reset(seed=s, options=opts or None)
                 if self.scene_check is not None:
@@ -140,12 +177,24 @@ class ResidualRecoveryEnv(gym.Env):
                 # the drawn scene does not show the failure (the reward's role filters reject
                 # it), or the initializer found no settled state for this seed: draw another
                 error = exc
+                if self.scene_seeds is not None:
+                    self._refused.add(s)
                 continue
             self.base.reset(seed=s, info=info)
             self._a_r = np.zeros_like(self._a_r)
             self._q0 = self._qscore()
             return self._observe(raw), {**info, "residual/reset_seed": s}
         raise RuntimeError(f"no failure state the reward accepts in {RESET_TRIES} tries: {error}")
+
+    def _draw_scene(self) -> int:
+        """One seed of the pool, uniformly among those not refused before."""
+        pool = self.scene_seeds
+        if self._refused:
+            pool = [x for x in pool if x not in self._refused]
+            if not pool:
+                raise RuntimeError(f"every one of the {len(self.scene_seeds)} training scenes "
+                                   f"was refused (no failure state the reward accepts)")
+        return int(pool[int(self.np_random.integers(len(pool)))])
 
     def _qscore(self) -> float:
         if self.metrics is None:
