@@ -135,3 +135,93 @@ def test_the_trainer_gives_m2_the_failure_check_and_the_others_none():
     m2, m4 = built("M2"), built("M4")
     assert m2.scene_check is not None and m2.scene_check.variant == "M3"
     assert m4.scene_check is None
+
+
+# ---- the pool of training scenes and the reset cache ----------------------------------------
+
+def test_episodes_draw_their_scenes_from_the_training_pool():
+    from recospec.train.env import TRAINING_SCENE_SEEDS
+
+    env, _ = make()
+    seeds = []
+    for k in range(3):
+        _, info = env.reset(seed=11) if k == 0 else env.reset()
+        seeds.append(info["residual/reset_seed"])
+    assert all(s in TRAINING_SCENE_SEEDS for s in seeds)
+    again, _ = make()
+    assert again.reset(seed=11)[1]["residual/reset_seed"] == seeds[0]  # seeded: reproducible
+
+
+def test_without_a_pool_the_seed_is_the_scene():
+    reward = compile_reward(SPEC, TASK, "fallen_can_on_table")
+    env = ResidualRecoveryEnv(make_task_env(TASK, 5), HoverPolicy(), reward,
+                              failure="fallen_can_on_table", scene_seeds=None)
+    assert env.reset(seed=5)[1]["residual/reset_seed"] == 5
+
+
+def test_a_refused_scene_is_not_drawn_again():
+    failure = "fallen_can_on_table"
+    check = RejectFirst(compile_reward(SPEC, TASK, failure, "M3"))
+    env = ResidualRecoveryEnv(make_task_env(TASK, 20), HoverPolicy(),
+                              compile_reward(SPEC, TASK, failure, "M2"), failure=failure,
+                              scene_check=check, scene_seeds=[7, 8])
+    _, info = env.reset(seed=0)
+    refused = {7, 8} - {info["residual/reset_seed"]}
+    assert env._refused == refused
+    assert all(env.reset()[1]["residual/reset_seed"] not in refused for _ in range(3))
+
+
+@pytest.mark.parametrize("bad", [[], "123", [1, -2], [1.5], range(-3, 2), 7])
+def test_bad_scene_pools_are_usage_errors(bad):
+    reward = compile_reward(SPEC, TASK, "fallen_can_on_table")
+    with pytest.raises(UsageError, match="scene"):
+        ResidualRecoveryEnv(make_task_env(TASK, 5), HoverPolicy(), reward,
+                            failure="fallen_can_on_table", scene_seeds=bad)
+
+
+def test_the_training_pool_is_disjoint_from_the_evaluation_scenes():
+    from recospec.train.env import TRAINING_SCENE_SEEDS
+    from recospec.train.evaluation import RESEED, EvalJob
+
+    seed0 = EvalJob.__dataclass_fields__["seed0"].default
+    highest = seed0 + 100_000 + 3 * RESEED  # 100k trials, every substitute tried
+    assert highest < min(TRAINING_SCENE_SEEDS)
+
+
+@pytest.mark.parametrize("failure", ["fallen_can_on_table", "can_held_not_released"])
+def test_a_cache_hit_gives_the_same_episode_as_a_miss(failure):
+    """Observation, info and the rollout after it, bit for bit, behind the scripted base."""
+    import gymnasium as gym
+
+    from recospec.fetch.base_policy import ScriptedBasePolicy
+    from recospec.fetch.registration import ENV_IDS
+    from recospec.fetch.reset_cache import ResetCache
+
+    def build(cache):
+        inner = gym.make(ENV_IDS[TASK], max_episode_steps=30, reset_cache=cache)
+        return ResidualRecoveryEnv(inner, ScriptedBasePolicy(TASK, rates={}),
+                                   compile_reward(SPEC, TASK, failure, "M4"), failure=failure,
+                                   metrics=TaskMetrics(SPEC, TASK), scene_seeds=[3])
+
+    cache = ResetCache()
+    hit, miss = build(cache), build(None)
+    hit.reset(seed=0)
+    for _ in range(10):
+        hit.step(np.ones(4))
+    obs_hit, info_hit = hit.reset(seed=1)
+    assert hit.inner.unwrapped.reset_cached and cache.hits == 1
+    obs, info = miss.reset(seed=1)
+    assert not miss.inner.unwrapped.reset_cached
+    for key in obs:
+        np.testing.assert_array_equal(obs_hit[key], obs[key])
+    assert info_hit == info
+    assert (hit.inner.unwrapped.np_random.bit_generator.state
+            == miss.inner.unwrapped.np_random.bit_generator.state)
+    assert hit.np_random.bit_generator.state == miss.np_random.bit_generator.state
+    rng = np.random.default_rng(0)
+    for _ in range(30):
+        a_r = rng.normal(0.0, 0.5, 4)
+        out_hit, out = hit.step(a_r), miss.step(a_r)
+        for key in out[0]:
+            np.testing.assert_array_equal(out_hit[0][key], out[0][key])
+        assert out_hit[1:] == out[1:]
