@@ -1,12 +1,13 @@
 """Outcomes with and without the robot collision filter, beside the simulator's own chaos.
 
-Run: ``python benchmarks/check_collision_filter.py [--seeds 10] [--steps 150]``
+Run: ``python benchmarks/check_collision_filter.py [--seeds 10] [--steps 150] [--task T ...]``
 
 For every failure of the three tasks and each seed, the same rollout runs in three envs: the
-collision filter off (today's physics before the filter), on (the default), and off with the
-first action nudged by 1e-7 (5 nm of mocap motion): the third says how far two runs of the same
-physics drift apart from a perturbation far below anything physical, which is the yardstick for
-the filter's own drift. Two controllers: the scripted base alone (``rates={}``) and the
+collision filter off (the physics before the filter), on (the default), and off with every
+object moved by 5 micrometres along x right after the reset (the filter moves the settled reset
+state by 2e-6 to 4e-3 m, median about 3e-5): the third says how often two runs of the same
+physics end differently after starts that differ by that little, which is the yardstick for
+the filter's own differences. Two controllers: the scripted base alone (``rates={}``) and the
 hand-written recovery. Printed per failure and overall: rollouts whose outcome (success, Q-score
 at the end) differs from the unfiltered run, the largest distance of any object from where it
 is in the unfiltered run (at the reset and at the end), and the grip site's. Resets are not
@@ -19,6 +20,7 @@ import argparse
 import collections
 
 import gymnasium as gym
+import mujoco
 import numpy as np
 
 import recospec.fetch
@@ -47,16 +49,18 @@ def controller(kind: str, task: str, failure: str, env):
     return ScriptedRecovery(task, failure, reward.bindings[0])
 
 
-def rollout(env, task, failure, seed, kind, steps, nudge):
+def rollout(env, task, failure, seed, kind, steps, nudge: float):
     obs, info = env.reset(seed=seed, options={"failure": failure})
+    if nudge:
+        for a in env._object_qpos:
+            env.data.qpos[a] += nudge
+        mujoco.mj_forward(env.model, env.data)
+        obs = env._get_obs()
     start = positions(env)
     policy = controller(kind, task, failure, env)
     policy.reset(seed=seed, info=info)
-    for t in range(steps):
-        action = np.asarray(policy.act(obs)[0], dtype=np.float64)
-        if t == 0:
-            action = action + nudge
-        obs, _, _, _, step_info = env.step(action)
+    for _ in range(steps):
+        obs, _, _, _, step_info = env.step(np.asarray(policy.act(obs)[0], dtype=np.float64))
     return info, start, positions(env), (step_info["success"], round(step_info["qscore"], 9))
 
 
@@ -64,13 +68,17 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--seeds", type=int, default=10)
     parser.add_argument("--steps", type=int, default=150)
+    parser.add_argument("--task", action="append", choices=sorted(recospec.fetch.ENV_IDS),
+                        help="only these tasks (default: all three)")
     args = parser.parse_args()
-    nudge = np.array([1e-7, 0, 0, 0])
+    nudge = 5e-6
     totals = collections.Counter()
     print(f"{'':39s} {'outcome differs':^17s}  {'largest drift (m)':^30s}")
     print(f"{'failure':30s} {'ctrl':8s} {'filter':>8s} {'nudge':>8s}  {'filter, reset':>14s} "
           f"{'filter, end':>11s} {'nudge, end':>11s}")
     for task, env_id in recospec.fetch.ENV_IDS.items():
+        if args.task and task not in args.task:
+            continue
         envs = {v: gym.make(env_id, max_episode_steps=args.steps + 1, reset_cache=None,
                             collision_filter=(v == "on")).unwrapped for v in VARIANTS}
         for failure in FAILURES[task]:
