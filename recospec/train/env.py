@@ -127,12 +127,18 @@ class ResidualRecoveryEnv(gym.Env):
         self._a_r = np.zeros(dims)
         adapter = adapter or default_adapter(env)
         self._check_adapter = copy.deepcopy(adapter) if scene_check is not None else None
+        # the Q-score and success read a few positions: an adapter bound to just those costs a
+        # fraction of the full task_state() (contacts, grasps), twice an episode
+        reads = getattr(metrics, "requirements", None)
+        self._metrics_adapter = copy.deepcopy(adapter) if reads is not None else None
         self.inner = RecoRewardWrapper(env, reward, adapter, trigger="reset",
                                        residual=self._residual)
         self.reward = reward
         self.scene_check = scene_check
         if scene_check is not None:
             self._check_adapter.bind(env, scene_check.requirements)
+        if reads is not None:
+            self._metrics_adapter.bind(env, reads)
         probe = state_fn(env.observation_space.sample())
         self.observation_space = spaces.Dict({
             "latent": spaces.Box(-np.inf, np.inf, (int(base.latent_dim),), np.float32),
@@ -199,7 +205,12 @@ class ResidualRecoveryEnv(gym.Env):
     def _qscore(self) -> float:
         if self.metrics is None:
             return 0.0
-        return self.metrics.qscore(self.inner.unwrapped.task_state())
+        return self.metrics.qscore(self._metrics_state())
+
+    def _metrics_state(self) -> dict:
+        if self._metrics_adapter is None:
+            return self.inner.unwrapped.task_state()
+        return self._metrics_adapter.state(self.inner.env)
 
     def step(self, action):
         if self._a_b is None:
@@ -209,7 +220,7 @@ class ResidualRecoveryEnv(gym.Env):
         raw, reward, terminated, truncated, info = self.inner.step(composed.astype(np.float32))
         obs = self._observe(raw)
         if (terminated or truncated) and self.metrics is not None:
-            state = self.inner.unwrapped.task_state()
+            state = self._metrics_state()
             q = self.metrics.qscore(state)
             info["episode/qscore"] = q
             info["episode/qscore_gain"] = q - self._q0

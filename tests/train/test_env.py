@@ -225,3 +225,15 @@ def test_a_cache_hit_gives_the_same_episode_as_a_miss(failure):
         for key in out[0]:
             np.testing.assert_array_equal(out_hit[0][key], out[0][key])
         assert out_hit[1:] == out[1:]
+
+
+def test_qscore_and_success_read_through_their_own_adapter_equal_the_full_state():
+    env, _ = make(steps=3)
+    env.reset(seed=2)
+    full = env.inner.unwrapped.task_state()
+    assert env._qscore() == env.metrics.qscore(full)
+    for _ in range(3):
+        *_, info = env.step(np.zeros(4))
+    full = env.inner.unwrapped.task_state()
+    assert info["episode/qscore"] == env.metrics.qscore(full)
+    assert info["episode/success"] == float(env.metrics.success(full))
