@@ -31,7 +31,8 @@ import numpy as np
 
 from recospec.errors import UsageError
 
-#: About 5 KB an entry (soda: 362 state values, 47 colours): 2048 entries are about 10 MB.
+#: 3.5-5.6 KB of data an entry (soda: 362 state values, 47 colours; sorting: 498 and 86), so
+#: 2048 entries hold about 12 MB with Python's own overhead.
 DEFAULT_ENTRIES = 2048
 
 
