@@ -23,8 +23,8 @@ import gymnasium as gym
 import numpy as np
 from gymnasium.utils import seeding
 
-from recospec.fetch.reset_cache import ResetCache
 from recospec.fetch.registration import ENV_IDS
+from recospec.fetch.reset_cache import ResetCache
 from recospec.train.config import TrainConfig
 from recospec.train.env import TRAINING_SCENE_SEEDS
 from recospec.train.trainer import env_factory, load_task_spec

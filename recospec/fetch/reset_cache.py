@@ -24,7 +24,6 @@ import copy
 import hashlib
 from collections import OrderedDict
 from dataclasses import dataclass
-from typing import Any
 
 import mujoco
 import numpy as np

@@ -38,11 +38,10 @@ def assert_same(a, b) -> None:
 def assert_same_state(a: dict, b: dict) -> None:
     """docs/state.md states: channel -> entity -> array or number, equal everywhere."""
     assert a.keys() == b.keys()
-    for channel in a:
-        assert a[channel].keys() == b[channel].keys(), channel
-        for entity in a[channel]:
-            np.testing.assert_array_equal(a[channel][entity], b[channel][entity],
-                                          err_msg=f"{channel}/{entity}")
+    for channel, values in a.items():
+        assert values.keys() == b[channel].keys(), channel
+        for entity, value in values.items():
+            np.testing.assert_array_equal(value, b[channel][entity], err_msg=f"{channel}/{entity}")
 
 
 @pytest.mark.parametrize(("task", "failure", "seed"), CASES)
