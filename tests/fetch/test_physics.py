@@ -6,13 +6,14 @@ Each check drives the gripper with the Fetch action through a few lines of scrip
 
 from __future__ import annotations
 
+import mujoco
 import numpy as np
 import pytest
 from fetch_geometry import grasp, inside, lid_angle, pos
 
 from recospec.fetch import layout as L
 from recospec.fetch.placement import yaw_quat
-from recospec.fetch.sim import CLOSED, OPEN
+from recospec.fetch.sim import CLOSED, N_SUBSTEPS, OPEN
 
 
 def _pick(env, obj: str, lift: float = 0.15) -> tuple[float, float]:
@@ -102,8 +103,13 @@ def test_the_open_lid_can_be_pushed_shut_by_the_gripper(envs, seed):
     drv.travel(_lid_point(lid_angle(env), 0.14, 0.08), CLOSED)
     for _ in range(60):
         target = _lid_point(max(lid_angle(env) - 0.4, -0.05), 0.14, 0.015)
-        drv.step(np.r_[np.clip(10 * (target - drv.grip_pos), -1, 1), CLOSED])
-        touched |= env.task_state()["touched"]["toolbox_lid"]
+        # a finger's touch on the lid lasts a few substeps: looked at once per env step it was
+        # missed in 2 of 6 pushes (seeds 0-5, with or without the collision filter), so look at
+        # every substep
+        drv.apply(np.r_[np.clip(10 * (target - drv.grip_pos), -1, 1), CLOSED])
+        for _ in range(N_SUBSTEPS):
+            mujoco.mj_step(env.model, env.data)
+            touched |= env.task_state()["touched"]["toolbox_lid"]
         if lid_angle(env) < 0.05:
             break
     assert touched and abs(lid_angle(env)) < 0.1  # the spec's closed_tolerance
