@@ -1,7 +1,7 @@
 """The collision filter: robot contacts that cost simulation time and decide nothing in the tasks.
 
 Much of ``mj_step``'s collision work in these scenes is the Fetch robot against itself and the
-floor (measured: docs/fetch.md, "Speed"): its arm's mesh links sit next to its head and torso
+floor (``benchmarks/collision_survey.py``; docs/fetch.md, "Speed"): its arm's mesh links sit next to its head and torso
 mesh links, and rub them when the arm folds, and its base rests on the floor with three
 contacts in every substep. Neither decides anything in a task. The base does not need the floor: its slide joints have a damping of 1e11,
 so without the floor the 120 kg robot sinks 1.2e-8 m/s, 3e-7 m in a 600-step episode (and every
