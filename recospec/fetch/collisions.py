@@ -1,18 +1,20 @@
 """The collision filter: robot contacts that cost simulation time and decide nothing in the tasks.
 
 Much of ``mj_step``'s collision work in these scenes is the Fetch robot against itself and the
-floor (``benchmarks/collision_survey.py``; docs/fetch.md, "Speed"): its arm's mesh links sit next to its head and torso
-mesh links, and rub them when the arm folds, and its base rests on the floor with three
-contacts in every substep. Neither decides anything in a task. The base does not need the floor: its slide joints have a damping of 1e11,
-so without the floor the 120 kg robot sinks 1.2e-8 m/s, 3e-7 m in a 600-step episode (and every
-reset restores it). The arm's self-contacts change only how the arm folds; the gripper follows
-its mocap weld either way.
+floor (``benchmarks/collision_survey.py``; docs/fetch.md, "Speed"): its arm's mesh links sit
+next to its head and torso mesh links, and rub them when the arm folds, and its base rests on
+the floor with three contacts in every substep. Neither decides anything in a task. The base
+does not need the floor: its slide joints have a damping of 1e11, so without the floor the
+120 kg robot sinks 1.2e-8 m/s (measured: 2.8e-7 m in 600 idle steps, 24 s), and every reset
+restores it. The arm's self-contacts change only how the arm folds; the gripper follows its
+mocap weld either way.
 
 Three groups of robot bodies get collision bits (``contype``/``conaffinity``, which MuJoCo
 tests before any narrow phase, so filtered pairs cost nothing):
 
-- ``BODY`` (base, torso, head, e-stop, laser; ``contype`` 2, ``conaffinity`` 1): they never
-  move against each other, so no contact among them is lost; they keep colliding with
+- ``BODY`` (base, torso, head, e-stop, laser; ``contype`` 2, ``conaffinity`` 1): they do not
+  move against each other (the head turns only when pushed, and the arm no longer can), and no
+  contact among them was ever seen; they keep colliding with
   everything of bit 1 (objects, receptacles, the table, the lid, the gripper and fingers), so a
   can that rolls to the robot's base still stops there (seen with a random residual). They
   never reach the scenery; the pairs stay on anyway, at no cost.
