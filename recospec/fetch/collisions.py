@@ -5,7 +5,7 @@ floor (``benchmarks/collision_survey.py``; docs/fetch.md, "Speed"): its arm's me
 next to its head and torso mesh links, and rub them when the arm folds, and its base rests on
 the floor with three contacts in every substep. Neither decides anything in a task. The base
 does not need the floor: its slide joints have a damping of 1e11, so without the floor the
-120 kg robot sinks 1.2e-8 m/s (measured: 2.8e-7 m in 600 idle steps, 24 s), and every reset
+120 kg robot sinks 1.2e-8 m/s (measured: 2.5e-7 m in 600 idle steps, 24 s), and every reset
 restores it. The arm's self-contacts change only how the arm folds; the gripper follows its
 mocap weld either way.
 
