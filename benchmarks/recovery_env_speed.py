@@ -25,9 +25,10 @@ from gymnasium.utils import seeding
 
 from recospec.fetch.registration import ENV_IDS
 from recospec.fetch.reset_cache import ResetCache
+from recospec.lang.specindex import load_task_spec
 from recospec.train.config import TrainConfig
 from recospec.train.env import TRAINING_SCENE_SEEDS
-from recospec.train.trainer import env_factory, load_task_spec
+from recospec.train.trainer import env_factory
 
 
 def build(task: str, failure: str, episode: int, after: bool, cache: ResetCache | None,
