@@ -21,6 +21,7 @@ COMMANDS: dict[str, tuple[str, str]] = {
     "explain": ("explain", "print the full compile trace of one descriptor"),
     "schema": ("schema", "print the descriptor JSON Schema of a task"),
     "eval": ("evaluate_trajectory", "evaluate a compiled reward on a recorded trajectory"),
+    "rank": ("rank", "test a reward before training: does every recovery outrank every other rollout"),
     "demo": ("demo", "run a failure, its detected descriptor and a recovery in the Fetch simulator"),
     "baseline": ("baseline", "the no-recovery (M1) baseline of the scripted base policy"),
     "train": ("train", "train residual recovery policies into the policy library"),

@@ -75,6 +75,7 @@ class CompiledReward:
         self._probes = [Bundle(spec, self.task, plan, a, SCALAR) for a in self._candidates[:64]]
         self.requirements = self._union_requirements()
         self._groups: list[tuple[np.ndarray | None, Bundle]] = []
+        self._bundles: dict[tuple, Bundle] = {}
         self._batched: bool | None = None
         self._trigger: Mapping | None = None
         self._stream: Any = None  # step(): the last state (or its view and potentials)
@@ -129,6 +130,18 @@ class CompiledReward:
         self._install(trigger_state)
         return self
 
+    def _bundle(self, assignment: dict[str, str], backend) -> Bundle:
+        """The terms grounded in ``assignment``, built once per assignment and backend: a reset
+        re-measures their trigger values and memories, it does not ground them again."""
+        key = (tuple(sorted(assignment.items())), backend.batched)
+        bundle = self._bundles.get(key)
+        if bundle is None:
+            if len(self._bundles) >= 256:
+                self._bundles.clear()
+            bundle = self._bundles[key] = Bundle(self.spec, self.task, self.plan, assignment,
+                                                 backend)
+        return bundle
+
     def _resolve(self, trigger_row: Mapping) -> dict[str, str]:
         if not self.plan.deferred and not self._state_filtered:
             return dict(self._fixed)
@@ -160,7 +173,7 @@ class CompiledReward:
     def _install(self, trigger_state: Mapping | None, *, keep_history: bool = False) -> None:
         u0 = self.plan.start
         if trigger_state is None:
-            bundle = Bundle(self.spec, self.task, self.plan, self._fixed, SCALAR)
+            bundle = self._bundle(self._fixed, SCALAR)
             for latch in bundle.latches:
                 latch.seen = False
             self._groups = [(None, bundle)]
@@ -173,7 +186,7 @@ class CompiledReward:
         batched = is_batched(trigger_state)
         if not batched:
             assignment = self._resolve(trigger_state)
-            bundle = Bundle(self.spec, self.task, self.plan, assignment, SCALAR)
+            bundle = self._bundle(assignment, SCALAR)
             bundle.measure(trigger_state, batched=False)
             self._u = bundle.start(make_view(trigger_state, bundle.keys, False), u0)
             self._groups = [(None, bundle)]
@@ -192,7 +205,7 @@ class CompiledReward:
             n = batch_len(trigger_state)
             self._u = np.full(n, u0, dtype=np.int64)
             for key, idx in rows.items():
-                bundle = Bundle(self.spec, self.task, self.plan, dict(key), ARRAY)
+                bundle = self._bundle(dict(key), ARRAY)
                 index = np.asarray(idx, dtype=np.intp)
                 sub = trigger_state if len(rows) == 1 else take_rows(trigger_state, index)
                 bundle.measure(sub, batched=True)

@@ -3,11 +3,16 @@
 Two formats, both holding states s_0 .. s_T in docs/state.md's shape and, optionally, the
 residual action a_t taken in s_t:
 
-- JSON Lines: one state object per line (``{"pos": {...}, "grasp": {...}, "action": [...]}``);
+- JSON Lines: one state object per line (``{"pos": {...}, "grasp": {...}, "action": [...]}``),
+  optionally after a first line ``{"meta": {...}}``;
 - ``.npz``: arrays named ``pos/<entity>`` (T+1, 3), ``angle/<entity>`` (T+1,),
-  ``grasp/<gripper>/<object>`` and ``contact/<a>/<b>`` (T+1,), and ``action`` (T, A) or (T+1, A).
+  ``grasp/<gripper>/<object>`` and ``contact/<a>/<b>`` (T+1,), ``action`` (T, A) or (T+1, A),
+  and optionally ``meta``, a 0-d string array holding a JSON object.
 
-s_0 is the trigger state. Every problem is a :class:`TrajectoryError` naming the line or array.
+s_0 is the trigger state. ``meta`` is data about the trajectory that no reward reads: what
+``recospec rank`` needs (``recovering``: true or false, ``behaviour``, ``task``, ``failure``,
+``seed``), and anything else a recorder wants to keep. Every problem is a
+:class:`TrajectoryError` naming the line or array.
 """
 
 from __future__ import annotations
@@ -15,7 +20,7 @@ from __future__ import annotations
 import json
 import math
 import zipfile
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
@@ -34,6 +39,7 @@ class TrajectoryError(RecoError):
 class Trajectory:
     states: tuple[dict, ...]
     actions: tuple[np.ndarray | None, ...]  # actions[t] taken in states[t]; len == len(states) - 1
+    meta: dict = field(default_factory=dict)
 
     def __len__(self) -> int:
         return len(self.states)
@@ -64,6 +70,7 @@ def _read_jsonl(path: Path) -> Trajectory:
     except UnicodeDecodeError as exc:
         raise TrajectoryError(f"{path}: expected UTF-8 text, found byte 0x{exc.object[exc.start]:02x}") from None
     states, actions = [], []
+    meta: dict = {}
     for lineno, line in enumerate(text.splitlines(), 1):
         if not line.strip():
             continue
@@ -73,6 +80,9 @@ def _read_jsonl(path: Path) -> Trajectory:
             raise TrajectoryError(f"{path}:{lineno}: expected a JSON state object, found {exc}") from None
         if not isinstance(obj, dict):
             raise TrajectoryError(f"{path}:{lineno}: expected a JSON object, found {type(obj).__name__}")
+        if "meta" in obj and not states and not meta:
+            meta = _meta(obj, f"{path}:{lineno}")
+            continue
         unknown = set(obj) - set(CHANNELS) - {"action", "t"}
         if unknown:
             raise TrajectoryError(
@@ -81,7 +91,19 @@ def _read_jsonl(path: Path) -> Trajectory:
         states.append({k: obj[k] for k in CHANNELS if k in obj})
         action = obj.get("action")
         actions.append(None if action is None else _action(action, f"{path}:{lineno}"))
-    return Trajectory(tuple(states), tuple(actions[:-1]) if actions else ())
+    return Trajectory(tuple(states), tuple(actions[:-1]) if actions else (), meta)
+
+
+def _meta(obj: dict, where: str) -> dict:
+    """The ``{"meta": {...}}`` line: one key, an object; ``recovering`` a bool if given."""
+    if set(obj) != {"meta"} or not isinstance(obj["meta"], dict):
+        raise TrajectoryError(f"{where}: expected a first line {{\"meta\": {{...}}}} and nothing "
+                              f"else, found keys {', '.join(sorted(map(str, obj)))}")
+    meta = obj["meta"]
+    if "recovering" in meta and not isinstance(meta["recovering"], bool):
+        raise TrajectoryError(f"{where}: expected meta.recovering true or false, found "
+                              f"{meta['recovering']!r}")
+    return meta
 
 
 def _reject_constant(name: str):
@@ -104,6 +126,17 @@ def _read_npz(path: Path) -> Trajectory:
             arrays = {k: np.asarray(data[k]) for k in data.files}
     except (OSError, ValueError, zipfile.BadZipFile) as exc:
         raise TrajectoryError(f"{path}: expected an .npz archive of arrays, found {exc}") from None
+    meta: dict = {}
+    if "meta" in arrays:
+        raw = arrays.pop("meta")
+        if raw.ndim != 0 or raw.dtype.kind != "U":
+            raise TrajectoryError(f"{path}: expected meta as a 0-d string array of JSON, found "
+                                  f"dtype {raw.dtype} shape {raw.shape}")
+        try:
+            meta = _meta({"meta": json.loads(str(raw), parse_constant=_reject_constant)},
+                         f"{path}: meta")
+        except ValueError as exc:
+            raise TrajectoryError(f"{path}: expected meta as JSON, found {exc}") from None
     lengths = {k: len(v) for k, v in arrays.items() if k != "action" and v.ndim >= 1}
     if not lengths:
         raise TrajectoryError(f"{path}: expected arrays named pos/<entity> ..., found none")
@@ -132,7 +165,7 @@ def _read_npz(path: Path) -> Trajectory:
         if act.ndim != 2 or len(act) not in (n - 1, n):
             raise TrajectoryError(f"{path}: expected action of shape (T, A) with T = {n - 1}, found {act.shape}")
         actions = [_action(a, f"{path}: action[{i}]") for i, a in enumerate(act[: n - 1])]
-    return Trajectory(tuple(states), tuple(actions))
+    return Trajectory(tuple(states), tuple(actions), meta)
 
 
 def evaluate(reward, traj: Trajectory) -> dict:
