@@ -4,7 +4,9 @@ Every rollout starts from the same failure state (reset seed), lets the frozen b
 step, and executes the behaviour's action (the base's own for ``base``). What a residual would
 have had to add is recorded as the action: the executed residual ``clip(a - a_b, -scale,
 scale)`` under the training scales (Eq. 1's beta * scale * a_r, saturated where the behaviour
-overpowers the base), so penalties are charged as in training. Each trajectory is labelled by
+overpowers the base), so penalties are charged as in training. Once the failure is solved, the
+behaviour hands back to the base, as the dispatcher does at deployment (beta = 0), so what a
+recovery does afterwards neither pays nor costs. Each trajectory is labelled by
 the failure's own completion predicate on its last state (``placed(obj, target)``, or
 ``closed(lid)``), the spec's definition of a recovered failure. States keep only what the
 rewards of every variant read; they are written as compressed ``.npz`` (float32 positions).
@@ -74,9 +76,12 @@ def record_failure(task: str, failure: str, out: Path, *, seeds: Iterable[int],
                         actor.recovery.reset(seed=seed, info=info)
                 state = env.unwrapped.task_state()
                 states, actions = [_subset(state, keys)], []
-                for _ in range(horizon):
+                solved = None  # the step the failure was solved: from then on the base acts
+                for t in range(horizon):
                     a_b = np.asarray(base.act(obs)[0], dtype=float)
-                    if name == "base":
+                    if solved is None and judge(state):
+                        solved = t
+                    if name == "base" or solved is not None:
                         a = a_b
                     elif name == "recovery":
                         a = np.asarray(actor.act(obs)[0], dtype=float)
@@ -89,6 +94,7 @@ def record_failure(task: str, failure: str, out: Path, *, seeds: Iterable[int],
                     actions.append(np.clip(a - a_b, -scale, scale))
                 meta = {"task": task, "failure": failure, "seed": int(seed), "behaviour": name,
                         "recovering": bool(judge(state)), "horizon": horizon,
+                        "solved_at": solved,
                         "action": "executed residual clip(a - a_b, -scale, scale)",
                         "scale": scale.tolist(), "roles": roles}
                 path = out / f"{failure}_{seed}_{name}.npz"
