@@ -18,7 +18,7 @@ from recospec.errors import NotFoundError, UsageError
 
 
 def register(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("action", choices=["ls", "show", "curves"])
+    parser.add_argument("action", choices=["ls", "show", "curves", "compare"])
     parser.add_argument("key", nargs="*", metavar="TASK FAILURE VARIANT SEED",
                         help="for show: the entry's index")
     parser.add_argument("--library", default="library", metavar="DIR")
@@ -28,6 +28,13 @@ def register(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--name", help="for curves: output file stem (default: TASK_curves)")
     parser.add_argument("--bin", type=int, default=8192, metavar="STEPS",
                         help="for curves: env steps per point (default 8192)")
+    parser.add_argument("--failure", help="for compare: the failure whose entries to compare")
+    parser.add_argument("--variants", nargs=2, default=["M3", "M4"], metavar=("A", "B"),
+                        help="for compare: the two variants (default M3 M4: is M4 worse?)")
+    parser.add_argument("--budget", type=int, help="for compare: env steps of the comparison")
+    parser.add_argument("--window", type=int, default=16384, metavar="STEPS",
+                        help="for compare: training rollouts ending in the last STEPS before "
+                             "the budget (default 16384)")
 
 
 def run(args: argparse.Namespace) -> int:
@@ -39,6 +46,8 @@ def run(args: argparse.Namespace) -> int:
         return _ls(library, args.json)
     if args.action == "curves":
         return _curves(library, args)
+    if args.action == "compare":
+        return _compare(library, args)
     if len(args.key) != 4 or not args.key[3].lstrip("-").isdigit():
         raise UsageError("expected show TASK FAILURE VARIANT SEED")
     task, failure, variant, seed = args.key
@@ -119,3 +128,24 @@ def _curves(library, args: argparse.Namespace) -> int:
     print(f"wrote {out / (stem + '.csv')}, {out / (stem + '.md')}, {out / (stem + '.png')}")
     return 0
 
+
+def _compare(library, args: argparse.Namespace) -> int:
+    from recospec.train.compare import compare
+
+    if not (args.task and args.failure and args.budget):
+        raise UsageError("expected compare --task TASK --failure FAILURE --budget STEPS")
+    a, b = args.variants
+    result = compare(library, args.task, args.failure, a, b, budget=args.budget,
+                     window=args.window)
+    if args.json:
+        print(json.dumps(result.to_json(), indent=2))
+        return 0
+    t, p = result.t_test()
+    print(f"{args.task}/{args.failure}: training success at {args.budget} env steps "
+          f"(rollouts ending in the last {args.window}), {len(result.seeds)} paired seeds")
+    for seed, x, y in zip(result.seeds, result.success_a, result.success_b):
+        print(f"  seed {seed}: {a} {x:.3f}  {b} {y:.3f}  difference {y - x:+.3f}")
+    print(f"  mean difference {b} - {a}: {result.mean_difference:+.3f}; paired t {t:.3f} "
+          f"(two-sided p {p:.3f}); exact sign-flip p that {b} is worse: "
+          f"{result.permutation_p():.4f}")
+    return 0
