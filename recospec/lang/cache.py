@@ -45,7 +45,7 @@ def _stamp() -> str:
     if _STAMP is None:
         parts = []
         files = [_PACKAGE / f for f in _FRONT_END]
-        files += sorted((_PACKAGE / "checks").glob("*.py"))
+        files += sorted((_PACKAGE / "lint").glob("*.py"))
         files.append(grammar_path())
         for f in files:
             try:

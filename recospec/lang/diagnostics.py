@@ -1,7 +1,9 @@
 """Source spans and diagnostics: the one shape every problem in a `.reco` file is reported in.
 
-A diagnostic is data (code, level, message, span, hint) so that the linter can print it with
-rich, emit it as JSON, and tests can compare it to golden files.
+A diagnostic is data (code, level, message, span, hint, notes) so that the linter can print it
+with rich, emit it as JSON, the language server can send it to an editor, and tests can compare
+it to golden files. ``notes`` hold what one cause also did elsewhere (its follow-on problems,
+folded into the diagnostic of the cause, docs/diagnostics.md "One diagnostic per cause").
 """
 
 from __future__ import annotations
@@ -28,6 +30,18 @@ class SourceSpan(BaseModel):
         return f"{self.file}:{self.line}:{self.column}"
 
 
+class Note(BaseModel):
+    """A follow-on of a diagnostic's cause, or a place that explains it: text and a span."""
+
+    model_config = ConfigDict(frozen=True, extra="forbid")
+
+    message: str
+    span: SourceSpan | None = None
+
+    def render(self) -> str:
+        return f"  note: {self.span}: {self.message}" if self.span else f"  note: {self.message}"
+
+
 class Diagnostic(BaseModel):
     """One problem found in a spec. ``message`` reads "expected X, found Y" where it can."""
 
@@ -38,6 +52,7 @@ class Diagnostic(BaseModel):
     message: str
     span: SourceSpan | None = None
     hint: str | None = None
+    notes: tuple[Note, ...] = ()
 
     def render(self, source: str | None = None) -> str:
         """Plain-text form: ``file:line:col: level[code]: message``, the line, a caret, the hint."""
@@ -48,6 +63,7 @@ class Diagnostic(BaseModel):
             out.append(snippet)
         if self.hint:
             out.append(f"  hint: {self.hint}")
+        out.extend(note.render() for note in self.notes)
         return "\n".join(out)
 
     def to_json(self) -> dict:

@@ -52,7 +52,18 @@ def load(
     diagnostics = list(loader.diagnostics)
     if check:
         diagnostics.extend(_checked(spec, loader.sources))
+        diagnostics = _explain_imports(spec, diagnostics, loader.search_path)
     return LoadResult(spec, _dedupe(diagnostics), loader.sources)
+
+
+def _explain_imports(spec: ir.Spec, diagnostics: list[Diagnostic], search_path) -> list[Diagnostic]:
+    """A missing or misspelled import: its follow-ons folded into one diagnostic (imports.py)."""
+    from recospec.lang import imports
+
+    def library(path: Path) -> ir.Spec | None:
+        return load(path, search_path, check=False).spec
+
+    return imports.explain(spec, diagnostics, search_path, library)
 
 
 def _checked(spec: ir.Spec, sources: dict[str, str]) -> list[Diagnostic]:

@@ -35,6 +35,7 @@ def parse_module(text: str, filename: str = "<string>") -> tuple[ir.Module, list
                 level="error",
                 message="expected an expression of reasonable depth, found one nested too deeply",
                 span=SourceSpan(file=filename, line=1, column=1),
+                hint="split the expression with a def",
             ),
             text,
         ) from None

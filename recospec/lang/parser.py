@@ -14,7 +14,7 @@ from lark import Lark, Tree
 from lark.exceptions import UnexpectedCharacters, UnexpectedEOF, UnexpectedInput, UnexpectedToken
 
 from recospec.errors import RecoSyntaxError
-from recospec.lang.diagnostics import Diagnostic, SourceSpan
+from recospec.lang.diagnostics import Diagnostic, Note, SourceSpan
 from recospec.lang.shipped import grammar_path
 from recospec.lang.sources import MAX_SOURCE_BYTES, read_source  # noqa: F401  (re-exported)
 
@@ -113,6 +113,7 @@ def parse_text(text: str, filename: str = "<string>") -> Tree:
                 level="error",
                 message="expected an expression of reasonable depth, found one nested too deeply",
                 span=SourceSpan(file=filename, line=1, column=1),
+                hint="split the expression with a def",
             ),
             text,
         ) from None
@@ -147,7 +148,10 @@ def _found_words(exc: UnexpectedInput, text: str) -> str:
         tok = exc.token
         if tok.type == "$END":
             return "the end of the file"
-        return f"{_describe_terminal(tok.type)} {str(tok)!r}" if tok.type in _TERMINAL_WORDS else repr(str(tok))
+        described = _describe_terminal(tok.type)
+        if tok.type not in _TERMINAL_WORDS or described == repr(str(tok)):
+            return repr(str(tok))  # 'not', not "'not' 'not'": the word already says it
+        return f"{described} {str(tok)!r}"
     if isinstance(exc, UnexpectedCharacters):
         ch = text[exc.pos_in_stream] if exc.pos_in_stream < len(text) else ""
         return f"the character {ch!r}"
@@ -164,11 +168,11 @@ def _diagnostic_for(exc: UnexpectedInput, text: str, filename: str) -> Diagnosti
         column = len(text.rsplit("\n", 1)[-1]) + 1
         expected = _expected_words(exc.expected)
         code = "syntax-unexpected-eof"
-        hint = "is a closing '}' or ')' missing?"
+        hint, notes = _eof_hint(text, filename)
     elif isinstance(exc, UnexpectedToken):
         expected = _expected_words(exc.accepts or exc.expected)
         code = "syntax-unexpected-token"
-        hint = _token_hint(exc)
+        hint = _token_hint(exc) or _generic_token_hint(exc, expected)
     else:  # UnexpectedCharacters
         expected = _expected_words(exc.allowed or ())
         code = "syntax-unexpected-character"
@@ -184,6 +188,7 @@ def _diagnostic_for(exc: UnexpectedInput, text: str, filename: str) -> Diagnosti
         message=f"expected {expected}, found {_found_words(exc, text)}",
         span=SourceSpan(file=filename, line=line, column=column, end_line=line, end_column=end_column),
         hint=hint,
+        notes=notes if code == "syntax-unexpected-eof" else (),
     )
 
 
@@ -234,6 +239,89 @@ def _token_hint(exc: UnexpectedToken) -> str | None:
         return "comparisons do not chain: write `a < b and b < c`, or parenthesize"
     if value in keywords() and "NAME" in (exc.accepts or exc.expected):
         return f"'{value}' is a reserved word of the language; choose another name"
+    if exc.token.type == "STRING" and "STRING" not in (exc.accepts or exc.expected):
+        return ("a string is not a value: strings appear only after instruction, aliases, "
+                "description and import, and as a function's docstring")
+    if exc.token.type == "_NOT":
+        return ("'not' negates the condition after it and cannot join two conditions: write "
+                "`a and not b`; to negate a comparison, parenthesize it, `not (x > 1)`, or use "
+                "the opposite operator, `x <= 1`")
     return None
+
+
+def _generic_token_hint(exc: UnexpectedToken, expected: str) -> str:
+    if len(set(exc.accepts or exc.expected)) <= 3:
+        return f"write {expected} before {str(exc.token)!r}"
+    return ("only the words listed are allowed here; docs/language.md shows the form of each "
+            "declaration")
+
+
+_OPENERS = {"{": "}", "(": ")", "[": "]"}
+_CLOSERS = {v: k for k, v in _OPENERS.items()}
+_TOP_LEVEL = re.compile(r"(import|kind|component|gate|def|task)\b")
+
+
+def _eof_hint(text: str, filename: str) -> tuple[str, tuple[Note, ...]]:
+    """Where the file's unclosed brackets opened (innermost first), or which declaration is
+    unfinished when every bracket is closed."""
+    stack = _unclosed(text)
+    lines = text.splitlines()
+    if stack:
+        def head(ln: int, col: int) -> str:
+            words = lines[ln - 1][:col].strip()
+            return words if len(words) <= 40 else "..." + words[-37:]
+
+        notes = tuple(
+            Note(message=f"`{head(ln, col)}` opens here and is never closed",
+                 span=SourceSpan(file=filename, line=ln, column=col, end_line=ln,
+                                 end_column=col + 1))
+            for _, ln, col in reversed(stack)
+        )
+        ch, ln, col = stack[-1]
+        hint = (f"the '{ch}' of `{head(ln, col)}` on line {ln} is never closed: add "
+                f"'{_OPENERS[ch]}'")
+        return hint, notes
+    starts = [i + 1 for i, ln in enumerate(lines) if _TOP_LEVEL.match(ln)]
+    if starts:
+        hint = (f"every bracket is closed: the declaration that starts on line {starts[-1]} "
+                "is unfinished")
+        return hint, ()
+    return "the file ends inside a declaration: finish it", ()
+
+
+def _unclosed(text: str) -> list[tuple[str, int, int]]:
+    """The brackets still open at the end of ``text``: (bracket, line, column), outermost first.
+
+    Strings and comments are skipped; a closer that matches no opener is ignored (the parser
+    reports it first)."""
+    stack: list[tuple[str, int, int]] = []
+    line, col, i, n = 1, 1, 0, len(text)
+    while i < n:
+        ch = text[i]
+        if ch == "#":
+            while i < n and text[i] != "\n":
+                i += 1
+            continue
+        if ch == '"':
+            i += 1
+            col += 1
+            while i < n and text[i] not in '"\n':
+                step = 2 if text[i] == "\\" else 1
+                i += step
+                col += step
+            if i < n and text[i] == '"':
+                i += 1
+                col += 1
+            continue
+        if ch in _OPENERS:
+            stack.append((ch, line, col))
+        elif ch in _CLOSERS and stack and stack[-1][0] == _CLOSERS[ch]:
+            stack.pop()
+        if ch == "\n":
+            line, col = line + 1, 1
+        else:
+            col += 1
+        i += 1
+    return stack
 
 

@@ -25,6 +25,7 @@ def read_source(path: Path) -> str:
                     level="error",
                     message=f"expected a spec of at most {MAX_SOURCE_BYTES} bytes, found {size}",
                     span=span,
+                    hint="split the spec into files joined with import",
                 )
             )
         data = path.read_bytes()
@@ -35,6 +36,7 @@ def read_source(path: Path) -> str:
                 level="error",
                 message=f"expected a readable file, found {exc.strerror or exc}",
                 span=span,
+                hint="check that the path names a file and that you may read it",
             )
         ) from None
     try:
@@ -47,5 +49,6 @@ def read_source(path: Path) -> str:
                 level="error",
                 message=f"expected UTF-8 text, found byte 0x{data[exc.start]:02x}",
                 span=SourceSpan(file=str(path), line=line, column=1),
+                hint="save the file as UTF-8",
             )
         ) from None

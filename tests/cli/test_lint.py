@@ -123,7 +123,8 @@ def test_json_output_is_data(tmp_path, capsys):
     assert data[1] == {"file": str(good), "errors": 0, "warnings": 0, "diagnostics": []}
     assert data[0]["errors"] == 1 and data[0]["warnings"] == 0
     (diag,) = data[0]["diagnostics"]
-    assert set(diag) == {"code", "level", "message", "span", "hint"}
+    assert set(diag) == {"code", "level", "message", "span", "hint", "notes"}
+    assert diag["notes"] == []
     assert diag["code"] == "undefined-stage" and diag["level"] == "error"
     assert diag["message"] == "expected a stage of task 'pick' (reach), found 'lift'"
     assert diag["span"] == {
@@ -243,3 +244,76 @@ def test_python_dash_m_lint(tmp_path):
     )
     assert failed.returncode == 1
     assert "error[undefined-component]" in failed.stdout and failed.stderr == ""
+
+
+# ---- one diagnostic per cause, -q -----------------------------------------------------------
+
+STDLIB_TASK = (ROOT / "specs" / "soda_can_disposal.reco").read_text(encoding="utf-8")
+
+
+def test_a_missing_import_is_one_diagnostic_whose_hint_is_the_import(tmp_path, capsys):
+    spec = write(tmp_path, "task.reco", STDLIB_TASK.replace('import "stdlib.reco"\n', ""))
+    code, out, _ = lint(capsys, "--json", spec)
+    assert code == 1
+    (diag,) = json.loads(out)[0]["diagnostics"]  # 52 undefined-* before folding
+    assert diag["code"] == "undefined-component"
+    assert diag["hint"].startswith('add import "stdlib.reco"')
+    notes = diag["notes"]
+    assert [n["message"].split(":")[1].split()[0] for n in notes] == ["components", "kinds",
+                                                                      "gates"]
+    assert all(n["span"]["file"] == str(spec) for n in notes)
+    assert "grasp_before_place" in notes[2]["message"]
+
+
+def test_a_misspelled_import_gets_a_did_you_mean_and_takes_the_follow_ons(tmp_path, capsys):
+    spec = write(tmp_path, "task.reco", STDLIB_TASK.replace('"stdlib.reco"', '"stdlb.reco"'))
+    code, out, _ = lint(capsys, "--json", spec)
+    (diag,) = json.loads(out)[0]["diagnostics"]
+    assert diag["code"] == "import-not-found"
+    assert diag["hint"].startswith('did you mean "stdlib.reco"?')
+    assert len(diag["notes"]) == 3
+
+
+def test_a_library_beside_the_file_is_suggested(tmp_path, capsys):
+    write(tmp_path, "gates.reco", "kind object\ngate up(o: object) = pos(o).z > 0.5\n")
+    spec = write(tmp_path, "task.reco", CLEAN.replace('  components reach\n',
+                                                       '  components reach\n  success up(cube)\n'))
+    code, out, _ = lint(capsys, "--json", spec)
+    (diag,) = json.loads(out)[0]["diagnostics"]
+    assert diag["code"] == "undefined-function"
+    assert diag["hint"] == "add import \"gates.reco\", which declares 'up'"
+
+
+def test_a_typo_in_the_components_list_is_one_diagnostic(tmp_path, capsys):
+    text = STDLIB_TASK.replace("components dist, grasp, place, close",
+                               "components dist, grsp, place, close")
+    spec = write(tmp_path, "task.reco", text)
+    code, out, _ = lint(capsys, "--json", spec)
+    (diag,) = json.loads(out)[0]["diagnostics"]  # 8 before folding: masks and binds of grasp
+    assert diag["code"] == "undefined-component"
+    assert diag["hint"].startswith("did you mean 'grasp'?")
+    messages = [n["message"] for n in diag["notes"]]
+    assert sum(m.startswith("the mask of ") and m.endswith(" lists 'grasp'") for m in messages) == 4
+    assert sum(m.endswith(" binds 'grasp'") for m in messages) == 3
+    code, text_out, _ = lint(capsys, spec)
+    assert text_out.count("  note: ") == 7
+    assert "1 file checked: 1 error, 0 warnings" in text_out
+
+
+def test_quiet_prints_only_errors_one_line_each(tmp_path, capsys):
+    bad = CLEAN.replace("stages reach", "stages lift").replace("    role o: object\n",
+                                                               "    role o: object\n    role x: object\n")
+    spec = write(tmp_path, "bad.reco", bad)
+    code, out, _ = lint(capsys, "-q", spec)
+    assert code == 1
+    lines = out.strip().splitlines()
+    assert len(lines) == 2, out
+    assert "error[undefined-stage]" in lines[0] and "|" not in out and "hint:" not in out
+    assert lines[1] == "1 file checked: 1 error, 1 warning"  # the warning counts, unshown
+    assert lint(capsys, "-q", "--strict", spec)[0] == 1
+
+
+def test_quiet_with_json_is_a_usage_error(tmp_path, capsys):
+    spec = write(tmp_path, "good.reco", CLEAN)
+    code, _, err = lint(capsys, "-q", "--json", spec)
+    assert code == 2 and "--json or -q" in err

@@ -5,8 +5,9 @@ a problem in an imported file is reported too, once. Text output goes through ri
 level, code and message, the source line with a caret, and the hint, then a summary line.
 ``--json`` prints data instead: a JSON array with one object per file, ``{"file", "errors",
 "warnings", "diagnostics": [...]}``, each diagnostic ``{"code", "level", "message", "span",
-"hint"}`` (docs/diagnostics.md). Exit status: 0 without errors (warnings allowed, unless
-``--strict``), 1 with errors, 2 for usage errors (no FILE, or a path that does not exist).
+"hint", "notes"}`` (docs/diagnostics.md). ``-q`` prints only the errors, one line each, and the
+summary. Exit status: 0 without errors (warnings allowed, unless ``--strict``), 1 with errors,
+2 for usage errors (no FILE, a path that does not exist, ``-q`` with ``--json``).
 """
 
 from __future__ import annotations
@@ -30,6 +31,13 @@ def register(parser: argparse.ArgumentParser) -> None:
         help="a directory imports are also looked up in (repeatable)",
     )
     parser.add_argument("--strict", action="store_true", help="exit 1 on warnings too")
+    parser.add_argument(
+        "-q",
+        "--quiet",
+        action="store_true",
+        help="print only the errors, one line each, and the summary (warnings are still "
+        "counted, and still fail --strict)",
+    )
 
 
 def expand_paths(names: list[str]) -> tuple[list[Path], str | None]:
@@ -55,13 +63,15 @@ def run(args: argparse.Namespace) -> int:
     files, problem = expand_paths(args.files)
     if problem:
         raise UsageError(problem)
+    if args.quiet and args.json:
+        raise UsageError("expected --json or -q, found both (--json always prints everything)")
     from recospec.lang.loader import load
 
     results = [(path, load(path, args.search_path)) for path in files]
     if args.json:
         print(json.dumps([_file_json(path, r) for path, r in results], indent=2))
     else:
-        _print_text(results)
+        _print_text(results, quiet=args.quiet)
     levels = {d.level for _, r in results for d in r.diagnostics}
     if "error" in levels or (args.strict and "warning" in levels):
         return 1
@@ -82,7 +92,7 @@ def _plural(n: int, word: str) -> str:
     return f"{n} {word}{'' if n == 1 else 's'}"
 
 
-def _print_text(results) -> None:
+def _print_text(results, *, quiet: bool = False) -> None:
     from rich.console import Console
     from rich.text import Text
 
@@ -99,6 +109,8 @@ def _print_text(results) -> None:
                 shown.append((d, result.sources))
     shown.sort(key=lambda item: sort_key(item[0]))
     for d, sources in shown:
+        if quiet and d.level != "error":
+            continue
         style = "bold red" if d.level == "error" else "bold yellow"
         head = Text()
         head.append(str(d.span) if d.span else "<spec>", style="bold")
@@ -107,11 +119,15 @@ def _print_text(results) -> None:
         head.append(f"[{d.code}]", style=style)
         head.append(f": {d.message}")
         console.print(head)
+        if quiet:
+            continue
         excerpt = source_excerpt(sources.get(d.span.file) if d.span else None, d.span)
         if excerpt:
             console.print(Text(excerpt))
         if d.hint:
             console.print(Text(f"  hint: {d.hint}", style="cyan"))
+        for note in d.notes:
+            console.print(Text(note.render(), style="dim"))
         console.print()
     errors = sum(d.level == "error" for d, _ in shown)
     warnings = len(shown) - errors

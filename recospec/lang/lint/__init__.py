@@ -16,6 +16,7 @@ from recospec.lang.lint import (
     components,
     duplicates,
     entities,
+    folding,
     gates,
     gripper,
     kinds,
@@ -64,7 +65,8 @@ CODES[INTERNAL_ERROR] = "error"
 
 
 def lint(spec: ir.Spec) -> list[Diagnostic]:
-    """Every diagnostic of every rule, sorted (``diagnostics.sort_key``), duplicates removed.
+    """Every diagnostic of every rule, sorted (``diagnostics.sort_key``), duplicates removed,
+    follow-ons folded into their cause as notes (``folding.py``).
 
     A rule that crashes (a bug of ours, not of the spec) becomes one ``internal-error``
     diagnostic naming the rule, so the other rules still report and no traceback escapes.
@@ -77,7 +79,7 @@ def lint(spec: ir.Spec) -> list[Diagnostic]:
             if key not in seen:
                 seen.add(key)
                 out.append(d)
-    return sorted(out, key=sort_key)
+    return folding.fold(spec, sorted(out, key=sort_key))
 
 
 def _diagnose(rule, spec: ir.Spec) -> list[Diagnostic]:

@@ -10,9 +10,10 @@ do not report it again.
 from __future__ import annotations
 
 from recospec.lang import ir
-from recospec.lang.builtins import BUILTINS, Builtin
 from recospec.lang.diagnostics import Diagnostic
 from recospec.lang.lint.callgraph import at_trigger_users, builtin_users
+from recospec.lang.lint.hints import mismatch_hint
+from recospec.lang.lint.infer_calls import CallChecks
 from recospec.lang.lint.report import did_you_mean, error, ordinal
 from recospec.lang.lint.scopes import Scope, Symbol
 from recospec.lang.lint.sites import expression_sites
@@ -21,7 +22,6 @@ from recospec.lang.typesys import (
     ANY_ENTITY,
     BOOL,
     NUMBER,
-    SLOT_WORDS,
     UNKNOWN,
     VECTOR,
     VECTOR_MEMBERS,
@@ -29,7 +29,6 @@ from recospec.lang.typesys import (
     accepts,
     arithmetic_result,
     entity,
-    slot_accepts,
     value_type,
 )
 
@@ -48,7 +47,7 @@ def expression_diagnostics(spec: ir.Spec) -> tuple[Diagnostic, ...]:
     return tuple(out)
 
 
-class ExprChecker:
+class ExprChecker(CallChecks):
     def __init__(self, spec: ir.Spec):
         self.spec = spec
         self.functions = spec.functions
@@ -81,7 +80,8 @@ class ExprChecker:
 
     def mismatch(self, expected: str, where: str, found: Type, node: ir.Node, hint=None) -> None:
         self.report(
-            "type-mismatch", f"expected {expected} {where}, found {found.describe()}", node, hint
+            "type-mismatch", f"expected {expected} {where}, found {found.describe()}", node,
+            hint or mismatch_hint(expected, where, found),
         )
 
     def infer(self, e: ir.Expr, scope: Scope, in_trigger: bool) -> Type:
@@ -120,7 +120,7 @@ class ExprChecker:
                     "undefined-name",
                     f"expected {scope.what}, found '{e.name}'",
                     e,
-                    did_you_mean(e.name, scope.symbols),
+                    did_you_mean(e.name, scope.symbols) or self.undefined_hint(e.name, scope),
                 )
             return UNKNOWN
         if sym.origin == "class":
@@ -133,6 +133,19 @@ class ExprChecker:
             )
             return sym.type
         return sym.type
+
+    def undefined_hint(self, name: str, scope: Scope) -> str:
+        if scope.function is not None:
+            fn = self.functions.get(scope.function)
+            params = ", ".join(p.name for p in fn.params) if fn is not None else ""
+            return (f"a {fn.category if fn else 'function'} body sees only its parameters "
+                    f"({params or 'it has none'}): add a parameter for '{name}' and pass the "
+                    "entity where it is called")
+        names = sorted(n for n, sym in scope.symbols.items() if sym.origin != "class")
+        if not names:
+            return f"nothing is in scope here: declare '{name}'"
+        shown = ", ".join(names[:8]) + (f", and {len(names) - 8} more" if len(names) > 8 else "")
+        return f"declare '{name}', or use a name in scope here: {shown}"
 
     # ---- operators ----------------------------------------------------------------------
 
@@ -228,7 +241,9 @@ class ExprChecker:
             if e.name in VECTOR_MEMBERS:
                 return NUMBER
             self.report(
-                "bad-member", f"expected .x, .y or .z after a vector, found '.{e.name}'", e
+                "bad-member", f"expected .x, .y or .z after a vector, found '.{e.name}'", e,
+                "a vector has three coordinates, .x, .y and .z; attributes belong to entities "
+                "(e.radius)",
             )
             return UNKNOWN
         if t.is_entity:
@@ -237,6 +252,7 @@ class ExprChecker:
             "bad-member",
             f"expected a vector or an entity before '.{e.name}', found {t.describe()}",
             e,
+            "members read a vector's coordinate, pos(e).z, or an entity's attribute, e.radius",
         )
         return UNKNOWN
 
@@ -253,7 +269,8 @@ class ExprChecker:
                 "unknown-attribute",
                 f"expected an attribute some kind declares, found '{e.name}'",
                 e,
-                hint,
+                did_you_mean(e.name, {a.name for k in self.kinds.values() for a in k.attrs})
+                or hint,
             )
             return UNKNOWN
         declared = [self.kinds[k] for k in sorted(t.kinds) if k in self.kinds]
@@ -266,7 +283,7 @@ class ExprChecker:
                 f"expected an attribute of kind {' | '.join(k.name for k in lacking)} "
                 f"{listed}, found '{e.name}'",
                 e,
-                hint,
+                did_you_mean(e.name, attrs) or hint,
             )
         having = [k for k in declared if has(k)]
         return self.attr_type(having[0], e.name) if having else UNKNOWN
@@ -275,140 +292,6 @@ class ExprChecker:
     def attr_type(kind: ir.KindDecl, name: str) -> Type:
         attr = next(a for a in kind.attrs if a.name == name)
         return value_type(attr.type)
-
-    # ---- calls --------------------------------------------------------------------------
-
-    def call(self, e: ir.Call, scope: Scope, in_trigger: bool) -> Type:
-        builtin = BUILTINS.get(e.func)
-        if e.func == "at_trigger":
-            self.check_at_trigger(e, scope, in_trigger)
-            in_trigger = True
-        if (e.func == "latched" or e.func in self.latch_users) and not scope.at_trigger_allowed:
-            what = "one" if e.func == "latched" else f"a call to '{e.func}', which uses latched"
-            self.report("misplaced-latched", f"expected no latched in {scope.context}, found {what}",
-                        e, "latched remembers the steps since the trigger: use it in gates, gate "
-                        "rules, completions, components and defs")
-        args = [self.infer(a, scope, in_trigger) for a in e.args]
-        if builtin is not None:
-            return self.builtin_call(e, builtin, args)
-        fn = self.functions.get(e.func)
-        if fn is None:
-            known = [*BUILTINS, *self.functions]
-            self.report(
-                "undefined-function",
-                f"expected a builtin, component, gate or def, found '{e.func}'",
-                e,
-                did_you_mean(e.func, known) or "declare it, or import the file that does",
-            )
-            return UNKNOWN
-        if e.func in self.trigger_users:
-            if in_trigger:
-                self.report(
-                    "misplaced-at-trigger",
-                    f"expected no at_trigger inside at_trigger, found a call to '{e.func}', "
-                    "which uses at_trigger",
-                    e,
-                    "at_trigger already reads the whole argument at the trigger",
-                )
-            elif not scope.at_trigger_allowed:
-                self.report(
-                    "misplaced-at-trigger",
-                    f"expected no at_trigger in {scope.context}, found a call to '{e.func}', "
-                    "which uses at_trigger",
-                    e,
-                    _AT_TRIGGER_HINT,
-                )
-        return self.user_call(e, fn, args)
-
-    def check_at_trigger(self, e: ir.Call, scope: Scope, in_trigger: bool) -> None:
-        if in_trigger:
-            self.report(
-                "misplaced-at-trigger",
-                "expected no at_trigger inside at_trigger, found one",
-                e,
-                "at_trigger already reads the whole argument at the trigger",
-            )
-        elif not scope.at_trigger_allowed:
-            self.report(
-                "misplaced-at-trigger",
-                f"expected no at_trigger in {scope.context}, found one",
-                e,
-                _AT_TRIGGER_HINT,
-            )
-
-    def arity_ok(self, e: ir.Call, wanted: int, variadic: bool, signature: str) -> bool:
-        n = len(e.args)
-        if n == wanted or (variadic and n >= wanted):
-            return True
-        plural = "s" if wanted != 1 else ""
-        count = f"at least {wanted}" if variadic else str(wanted)
-        self.report(
-            "wrong-arity",
-            f"expected {count} argument{plural} for {signature}, found {n}",
-            e,
-        )
-        return False
-
-    def builtin_call(self, e: ir.Call, b: Builtin, args: list[Type]) -> Type:
-        signature = f"builtin {b.name}"
-        if not self.arity_ok(e, len(b.slots), b.variadic, signature):
-            return self.builtin_result(b, args)
-        for i, (arg, t) in enumerate(zip(e.args, args)):
-            slot = b.slots[min(i, len(b.slots) - 1)]
-            if not slot_accepts(slot, t):
-                self.mismatch(
-                    SLOT_WORDS[slot], f"as the {ordinal(i)} argument of {b.name}", t, arg
-                )
-        if b.name == "select" and len(args) == 3:
-            a, c = args[1], args[2]
-            if not (a.is_unknown or c.is_unknown) and a.shape != c.shape:
-                self.report(
-                    "type-mismatch",
-                    f"expected both branches of select to have one type, found "
-                    f"{a.describe()} and {c.describe()}",
-                    e,
-                )
-                return UNKNOWN
-        return self.builtin_result(b, args)
-
-    @staticmethod
-    def builtin_result(b: Builtin, args: list[Type]) -> Type:
-        if b.result is not None:
-            return b.result
-        index = 1 if b.name == "select" else 0
-        if len(args) > index and args[index].shape in ("number", "bool", "vector"):
-            return args[index]
-        return UNKNOWN
-
-    def user_call(self, e: ir.Call, fn: ir.FunctionDecl, args: list[Type]) -> Type:
-        result = value_type(fn.returns)
-        params = ", ".join(p.name for p in fn.params)
-        signature = f"{fn.category} {fn.name}({params})"
-        if not self.arity_ok(e, len(fn.params), False, signature):
-            return result
-        for arg, t, param in zip(e.args, args, fn.params):
-            self.entity_argument(arg, t, param, fn)
-        return result
-
-    def entity_argument(self, arg: ir.Expr, t: Type, param: ir.Param, fn: ir.FunctionDecl):
-        allowed = {k.name for k in param.kinds}
-        union = " | ".join(k.name for k in param.kinds)
-        where = f"for parameter '{param.name}' of {fn.name}"
-        if t.is_unknown:
-            return
-        if not t.is_entity:
-            self.mismatch(f"an entity of kind {union}", where, t, arg)
-            return
-        if t.kinds is None:
-            return  # goal(e): any kind; checked when a reward is bound
-        bad = sorted(k for k in t.kinds - allowed if k in self.kinds)
-        if bad and all(k in self.kinds for k in allowed):
-            self.report(
-                "wrong-kind",
-                f"expected an entity of kind {union} {where}, found {t.describe()}",
-                arg,
-                f"{fn.name} does not accept kind {' | '.join(bad)}",
-            )
 
     # ---- quantifiers --------------------------------------------------------------------
 
@@ -439,14 +322,10 @@ class ExprChecker:
 
     def undefined_class(self, e: ir.Quantifier, scope: Scope) -> None:
         sym = scope.lookup(e.domain)
-        hint = did_you_mean(e.domain, scope.classes)
+        hint = did_you_mean(e.domain, scope.classes) or (
+            f"declare 'class {e.domain}[N]: KIND' in the task; quantifiers range over a "
+            "class's instances")
         if sym is not None and sym.origin in ("entity", "instance"):
             hint = f"'{e.domain}' is an entity; quantifiers range over a class's instances"
         classes = ", ".join(scope.classes) or "none declared"
         self.report("undefined-class", f"expected a class ({classes}), found '{e.domain}'", e, hint)
-
-
-_AT_TRIGGER_HINT = (
-    "filters are evaluated on the trigger state itself and success and rubric have no "
-    "trigger; use at_trigger in components, gates, defs and gate rules"
-)

@@ -9,7 +9,7 @@ Kinds that are not declared at all are left to ``undefined-kind``.
 from __future__ import annotations
 
 from recospec.lang import ir
-from recospec.lang.diagnostics import Diagnostic
+from recospec.lang.diagnostics import Diagnostic, SourceSpan
 from recospec.lang.lint.infer import expression_diagnostics
 from recospec.lang.lint.report import error
 from recospec.lang.lint.scopes import kind_names, resolve_label, task_symbols
@@ -35,25 +35,74 @@ def _binds(spec: ir.Spec, task: ir.TaskDecl) -> list[Diagnostic]:
         fn = spec.functions.get(bind.component.name)
         if fn is None or len(fn.params) != len(bind.args):
             continue
-        for arg, param in zip(bind.args, fn.params):
+        found: list[Type | None] = []
+        for arg in bind.args:
             if failure is not None:
                 role = failure.role(arg.name)
-                found = entity(kind_names(role.kinds)) if role else None
+                found.append(entity(kind_names(role.kinds)) if role else None)
             else:
                 sym = symbols.get(arg.name)
-                found = sym.type if sym else None
-            if found is not None and _rejects(spec, kind_names(param.kinds), found):
-                union = " | ".join(k.name for k in param.kinds)
-                out.append(
-                    error(
-                        "wrong-kind",
-                        f"expected an entity of kind {union} for parameter '{param.name}' of "
-                        f"{fn.name}, found '{arg.name}', {found.describe()}",
-                        arg,
-                        f"bind a role or entity of kind {union}",
-                    )
-                )
+                found.append(sym.type if sym else None)
+        bad = [i for i, (t, p) in enumerate(zip(found, fn.params))
+               if t is not None and _rejects(spec, kind_names(p.kinds), t)]
+        if _swap_fits(spec, bad, found, fn):
+            out.append(_swapped(bind, fn, *bad))
+            continue
+        for i in bad:
+            out.append(_wrong_kind(bind.args[i], fn.params[i], found[i], fn, failure))
     return out
+
+
+def _swap_fits(spec: ir.Spec, bad: list[int], found: list, fn: ir.FunctionDecl) -> bool:
+    if len(bad) != 2:
+        return False
+    i, j = bad
+    return not (_rejects(spec, kind_names(fn.params[j].kinds), found[i])
+                or _rejects(spec, kind_names(fn.params[i].kinds), found[j]))
+
+
+def _swapped(bind: ir.BindDecl, fn: ir.FunctionDecl, i: int, j: int) -> Diagnostic:
+    names = [a.name for a in bind.args]
+    fixed = list(names)
+    fixed[i], fixed[j] = names[j], names[i]
+    order = ", ".join(f"{p.name}: {' | '.join(k.name for k in p.kinds)}" for p in fn.params)
+    return error(
+        "wrong-kind",
+        f"expected the arguments of {fn.name} in the order of its parameters ({order}), found "
+        f"{names[i]} and {names[j]} in each other's place",
+        _between(bind.args[i], bind.args[j]) or bind,
+        f"swap them: bind {fn.name}({', '.join(fixed)})",
+    )
+
+
+def _between(first: ir.Ident, last: ir.Ident) -> SourceSpan | None:
+    """From the start of one name to the end of another, when both are known."""
+    a, b = first.span, last.span
+    if a is None or b is None:
+        return None
+    return a.model_copy(update={"end_line": b.end_line, "end_column": b.end_column})
+
+
+def _wrong_kind(arg: ir.Ident, param: ir.Param, found: Type, fn: ir.FunctionDecl,
+                failure: ir.FailureDecl | None) -> Diagnostic:
+    union = " | ".join(k.name for k in param.kinds)
+    role = failure.role(arg.name) if failure is not None else None
+    if role is not None:
+        kinds = " | ".join(k.name for k in role.kinds)
+        line = f" (line {role.span.line})" if role.span else ""
+        what = f"role '{arg.name}'"
+        hint = (f"role '{arg.name}' is declared with kind {kinds}{line}: bind a role of kind "
+                f"{union}, or change the role's kinds")
+    else:
+        what = f"entity '{arg.name}'"
+        hint = f"bind an entity of kind {union}"
+    return error(
+        "wrong-kind",
+        f"expected an entity of kind {union} for parameter '{param.name}' of {fn.name}, found "
+        f"{what}, {found.describe()}",
+        arg,
+        hint,
+    )
 
 
 def _rejects(spec: ir.Spec, allowed: frozenset[str], found: Type) -> bool:

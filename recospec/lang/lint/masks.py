@@ -40,7 +40,7 @@ def _mask(task: ir.TaskDecl, mask: ir.Mask, owner: str) -> list[Diagnostic]:
                 f"expected the mask of {owner} to list {names_text(expected)} (the task's "
                 f"components, in order), found {names_text(found)}",
                 mask,
-                "write one entry per component, in the order of the task's components list",
+                _mismatch_hint(expected, found),
             )
         )
     out += [
@@ -48,6 +48,8 @@ def _mask(task: ir.TaskDecl, mask: ir.Mask, owner: str) -> list[Diagnostic]:
             "mask-not-binary",
             f"expected 0 or 1 for '{e.component}' in the mask of {owner}, found {e.value}",
             e,
+            f"a mask selects a component (1) or leaves it out (0); to weigh '{e.component}', "
+            "scale its component's body",
         )
         for e in mask.entries
         if e.value not in (0, 1)
@@ -67,3 +69,12 @@ def _unbound(failure: ir.FailureDecl) -> list[Diagnostic]:
         for e in failure.mask.entries
         if e.value == 1 and failure.bind_for(e.component) is None
     ]
+
+
+def _mismatch_hint(expected: tuple[str, ...], found: tuple[str, ...]) -> str:
+    general = "write one entry per component, in the order of the task's components list"
+    if len(expected) != len(found) or sorted(expected) == sorted(found):
+        return general
+    wrong = [(f, e) for f, e in zip(found, expected) if f != e]
+    f, e = wrong[0]
+    return f"'{f}' stands where the components list has '{e}': {general}"

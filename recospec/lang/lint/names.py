@@ -61,10 +61,18 @@ def _goals(task: ir.TaskDecl) -> list[Diagnostic]:
                         "undefined-name",
                         f"expected {what} of task '{task.name}', found '{ident.name}'",
                         ident,
-                        did_you_mean(ident.name, symbols),
+                        did_you_mean(ident.name, symbols)
+                        or _entities_hint(task, ident.name),
                     )
                 )
     return out
+
+
+def _entities_hint(task: ir.TaskDecl, name: str) -> str:
+    names = sorted(task_symbols(task))
+    shown = ", ".join(names[:8]) + (", ..." if len(names) > 8 else "")
+    return (f"declare 'entity {name}: KIND' in task '{task.name}'"
+            + (f", or name one of its entities: {shown}" if names else ""))
 
 
 def _roles(task: ir.TaskDecl) -> list[Diagnostic]:
@@ -78,7 +86,8 @@ def _roles(task: ir.TaskDecl) -> list[Diagnostic]:
                         f"expected an entity, class or alias of task '{task.name}' after "
                         f"'from', found '{role.source.name}'",
                         role.source,
-                        did_you_mean(role.source.name, task_symbols(task)),
+                        did_you_mean(role.source.name, task_symbols(task))
+                        or "'from' takes an entity's or class's name, or one of their aliases",
                     )
                 )
     return out
@@ -119,7 +128,7 @@ def _bind_args(task: ir.TaskDecl) -> list[Diagnostic]:
                         "undefined-name",
                         f"expected an entity of task '{task.name}', found '{arg.name}'",
                         arg,
-                        did_you_mean(arg.name, symbols),
+                        did_you_mean(arg.name, symbols) or _entities_hint(task, arg.name),
                     )
                 )
             elif sym.origin == "class":
@@ -141,7 +150,9 @@ def _bind_args(task: ir.TaskDecl) -> list[Diagnostic]:
 
 def _not_a_role(failure: ir.FailureDecl, arg: ir.Ident, is_entity: bool) -> Diagnostic:
     roles = [r.name for r in failure.roles]
-    hint = did_you_mean(arg.name, roles)
+    hint = did_you_mean(arg.name, roles) or (
+        f"a failure's bind passes its roles: declare 'role {arg.name}: KIND', or bind one of "
+        f"{', '.join(roles)}" if roles else f"declare 'role {arg.name}: KIND' in the failure")
     if is_entity:
         hint = f"a failure binds its roles; declare 'role {arg.name}: ... from {arg.name}'"
     return error(

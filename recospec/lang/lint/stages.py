@@ -11,6 +11,7 @@ from __future__ import annotations
 
 from recospec.lang import ir
 from recospec.lang.diagnostics import Diagnostic
+from recospec.lang.labels import normalize_label
 from recospec.lang.lint.report import did_you_mean, error, names_text, warning
 from recospec.lang.lint.scopes import bind_text
 from recospec.lang.lint.sites import all_tasks
@@ -71,8 +72,21 @@ def _undefined(task: ir.TaskDecl, stages: list[str], ident: ir.Ident) -> Diagnos
         "undefined-stage",
         f"expected a stage of task '{task.name}' ({names_text(stages)}), found '{ident.name}'",
         ident,
-        did_you_mean(ident.name, stages) or f"declare 'stage {ident.name}' in the task",
+        _alias_hint(task, ident.name)
+        or did_you_mean(ident.name, stages)
+        or f"declare 'stage {ident.name}' in the task",
     )
+
+
+def _alias_hint(task: ir.TaskDecl, name: str) -> str | None:
+    """When the name is an alias of a stage: a spec names stages, aliases are the VLM's."""
+    wanted = normalize_label(name)
+    for stage in task.stages:
+        alias = next((a for a in stage.aliases if normalize_label(a) == wanted), None)
+        if alias is not None:
+            return (f"\"{alias}\" is an alias of stage '{stage.name}': aliases are the labels a "
+                    f"VLM may report, the spec names the stage itself; write '{stage.name}'")
+    return None
 
 
 def _gate_rules(

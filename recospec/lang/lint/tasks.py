@@ -11,7 +11,7 @@ from __future__ import annotations
 
 from recospec.lang import ir
 from recospec.lang.diagnostics import Diagnostic
-from recospec.lang.lint.report import error, names_text
+from recospec.lang.lint.report import did_you_mean, error, names_text
 from recospec.lang.lint.sites import all_tasks
 
 REGULARIZERS = ("lambda1", "lambda2", "action_delta", "sign_flip")
@@ -52,14 +52,16 @@ def _fields(task: ir.TaskDecl) -> list[Diagnostic]:
 
 
 def _out_of_range(expected: str, found: float, node: ir.Node, hint: str | None = None):
-    return error("out-of-range", f"expected {expected}, found {found:g}", node, hint)
+    return error("out-of-range", f"expected {expected}, found {found:g}", node,
+                 hint or "write 0 or more here (0 turns it off)")
 
 
 def _numbers(task: ir.TaskDecl) -> list[Diagnostic]:
     out = []
     mc = task.min_confidence
     if mc is not None and not 0 <= mc <= 1:
-        out.append(_out_of_range("min_confidence in [0, 1]", mc, task))
+        out.append(_out_of_range("min_confidence in [0, 1]", mc, task,
+                                 "a confidence is a probability: write a number from 0 to 1"))
     for failure in task.failures:
         out += [_out_of_range(f"a non-negative amount after `pays` for stage '{c.stage.name}'",
                               c.pays, c) for c in failure.completions if c.pays < 0]
@@ -71,6 +73,9 @@ def _numbers(task: ir.TaskDecl) -> list[Diagnostic]:
                     f"expected a regularizer preset ({names_text(ir.REGULARIZATION_PRESETS)}) "
                     f"or `name = value`, found '{reg.name}'",
                     reg,
+                    did_you_mean(reg.name, [*ir.REGULARIZATION_PRESETS, *REGULARIZERS])
+                    or f"name a preset ({names_text(ir.REGULARIZATION_PRESETS)}) or give a "
+                    f"coefficient: {REGULARIZERS[0]} = 0.01",
                 ))
             continue
         if reg.name not in REGULARIZERS:
@@ -79,6 +84,8 @@ def _numbers(task: ir.TaskDecl) -> list[Diagnostic]:
                     "unknown-regularizer",
                     f"expected a regularizer ({names_text(REGULARIZERS)}), found '{reg.name}'",
                     reg,
+                    did_you_mean(reg.name, REGULARIZERS)
+                    or "the penalties are the paper's four: " + names_text(REGULARIZERS),
                 )
             )
         elif reg.value < 0:

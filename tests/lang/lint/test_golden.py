@@ -1,8 +1,10 @@
-"""Golden diagnostics: for each code, a tiny case and the exact text it renders to.
+"""Golden diagnostics: for each code, tiny cases and the exact text they render to.
 
 ``tests/golden/diagnostics/<code>.reco`` is loaded (from inside that directory, so spans read
-``<code>.reco:L:C`` in any clone) and every diagnostic is rendered with its source line; the
-result must equal ``<code>.txt``. Regenerate after a deliberate wording change with
+``<code>.reco:L:C`` in any clone) and every diagnostic is rendered with its source line, hint
+and notes; the result must equal ``<code>.txt``. A code may have more cases, one per hint or
+situation worth pinning: ``<code>--<variant>.reco`` (its text in ``<code>--<variant>.txt``);
+each case must produce its own code. Regenerate after a deliberate wording change with
 ``RECOSPEC_UPDATE_GOLDEN=1 python -m pytest tests/lang/lint/test_golden.py`` and review the diff.
 """
 
@@ -20,6 +22,14 @@ from recospec.lang.loader import load
 ROOT = Path(__file__).resolve().parents[3]
 GOLDEN = ROOT / "tests" / "golden" / "diagnostics"
 CASES = sorted(p.stem for p in GOLDEN.glob("*.reco"))
+
+
+def code_of(case: str) -> str:
+    """The code a case is about: ``undefined-stage--alias`` -> ``undefined-stage``."""
+    return case.partition("--")[0]
+
+
+CASE_CODES = {code_of(c) for c in CASES}
 UPDATE = os.environ.get("RECOSPEC_UPDATE_GOLDEN") == "1"
 
 # Loader and parser codes with a golden case; the others need files a repository should not
@@ -52,18 +62,18 @@ def test_golden(name: str, monkeypatch):
     expected_file = GOLDEN / f"{name}.txt"
     if UPDATE:
         expected_file.write_text(text, encoding="utf-8")
-    assert name in codes, f"{name}.reco does not produce its own code; it produced {codes}"
+    assert code_of(name) in codes, f"{name}.reco does not produce its code; it produced {codes}"
     assert expected_file.is_file(), "no golden text; run with RECOSPEC_UPDATE_GOLDEN=1"
     assert text == expected_file.read_text(encoding="utf-8")
 
 
 def test_every_check_code_has_a_golden_case():
-    missing = set(CODES) - set(CASES) - NO_GOLDEN
+    missing = set(CODES) - CASE_CODES - NO_GOLDEN
     assert not missing
 
 
 def test_every_golden_case_is_a_known_code():
-    assert set(CASES) <= set(CODES) | LOADER_GOLDEN
+    assert CASE_CODES <= set(CODES) | LOADER_GOLDEN
 
 
 def test_golden_text_has_no_absolute_paths():
