@@ -1,8 +1,11 @@
-"""``recospec fmt FILE...``: rewrite `.reco` files in canonical form (``--check``: only report).
+"""``recospec fmt FILE...``: rewrite `.reco` files in canonical form (``--check``: only report;
+``--diff``: print what would change as a unified diff).
 
 Exit codes: 0 nothing to do (or everything rewritten), 1 a file would change under ``--check``
-or could not be formatted (its diagnostic is printed and the file left alone), 2 a usage error
-such as a missing file. A directory stands for every ``*.reco`` file under it.
+or ``--diff``, or could not be formatted (its diagnostic is printed and the file left alone), 2 a
+usage error such as a missing file. A directory stands for every ``*.reco`` file under it.
+``--diff`` writes nothing: the diff goes to stdout (``--- FILE`` / ``+++ FILE``, so ``patch -p0``
+applies it), the summary to stderr.
 
 Writes are atomic: the new text goes to a temporary file in the same directory, which then
 replaces the original with ``os.replace``, so an interrupted run leaves either the old file or
@@ -25,6 +28,12 @@ def register(parser: argparse.ArgumentParser) -> None:
         action="store_true",
         help="write nothing; list the files that would change and exit 1 if there are any",
     )
+    parser.add_argument(
+        "--diff",
+        action="store_true",
+        help="write nothing; print a unified diff of each file that would change and exit 1 "
+        "if there are any",
+    )
 
 
 def run(args: argparse.Namespace) -> int:
@@ -45,6 +54,9 @@ def run(args: argparse.Namespace) -> int:
         if formatted == source:
             continue
         changed += 1
+        if args.diff:
+            sys.stdout.writelines(unified_diff(source, formatted, str(path)))
+            continue
         if args.check:
             print(f"would reformat {path}")
             continue
@@ -56,7 +68,8 @@ def run(args: argparse.Namespace) -> int:
             changed -= 1
             continue
         print(f"reformatted {path}")
-    verb = "would be reformatted" if args.check else "reformatted"
+    dry = args.check or args.diff
+    verb = "would be reformatted" if dry else "reformatted"
     print(
         f"{changed} file(s) {verb}, {len(paths) - changed - failed} unchanged, "
         f"{failed} failed",
@@ -64,7 +77,17 @@ def run(args: argparse.Namespace) -> int:
     )
     if status:
         return status
-    return 1 if failed or (args.check and changed) else 0
+    return 1 if failed or (dry and changed) else 0
+
+
+def unified_diff(before: str, after: str, name: str) -> list[str]:
+    """The lines of a unified diff from ``before`` to ``after``, both headers naming ``name``;
+    a last line without a newline is marked as ``diff`` marks it."""
+    import difflib
+
+    lines = list(difflib.unified_diff(
+        before.splitlines(keepends=True), after.splitlines(keepends=True), name, name))
+    return [ln if ln.endswith("\n") else ln + "\n\\ No newline at end of file\n" for ln in lines]
 
 
 def _expand(names: list[str]) -> tuple[list[Path], int]:
