@@ -17,6 +17,7 @@ from recospec.errors import RecoError
 COMMANDS: dict[str, tuple[str, str]] = {
     "lint": ("lint", "check .reco files and print every diagnostic"),
     "fmt": ("fmt", "rewrite .reco files in canonical form"),
+    "lsp": ("lsp", "the .reco language server for editors, over stdio (docs/editors.md)"),
     "check": ("check", "check VLM recovery descriptors against a spec"),
     "explain": ("explain", "print the full compile trace of one descriptor"),
     "schema": ("schema", "print the descriptor JSON Schema of a task"),

@@ -264,7 +264,7 @@ _TOP_LEVEL = re.compile(r"(import|kind|component|gate|def|task)\b")
 def _eof_hint(text: str, filename: str) -> tuple[str, tuple[Note, ...]]:
     """Where the file's unclosed brackets opened (innermost first), or which declaration is
     unfinished when every bracket is closed."""
-    stack = _unclosed(text)
+    stack = unclosed_brackets(text)
     lines = text.splitlines()
     if stack:
         def head(ln: int, col: int) -> str:
@@ -289,7 +289,7 @@ def _eof_hint(text: str, filename: str) -> tuple[str, tuple[Note, ...]]:
     return "the file ends inside a declaration: finish it", ()
 
 
-def _unclosed(text: str) -> list[tuple[str, int, int]]:
+def unclosed_brackets(text: str) -> list[tuple[str, int, int]]:
     """The brackets still open at the end of ``text``: (bracket, line, column), outermost first.
 
     Strings and comments are skipped; a closer that matches no opener is ignored (the parser

@@ -269,7 +269,7 @@ def test_a_misspelled_import_gets_a_did_you_mean_and_takes_the_follow_ons(tmp_pa
     spec = write(tmp_path, "task.reco", STDLIB_TASK.replace('"stdlib.reco"', '"stdlb.reco"'))
     code, out, _ = lint(capsys, "--json", spec)
     (diag,) = json.loads(out)[0]["diagnostics"]
-    assert diag["code"] == "import-not-found"
+    assert code == 1 and diag["code"] == "import-not-found"
     assert diag["hint"].startswith('did you mean "stdlib.reco"?')
     assert len(diag["notes"]) == 3
 
@@ -280,7 +280,7 @@ def test_a_library_beside_the_file_is_suggested(tmp_path, capsys):
                                                        '  components reach\n  success up(cube)\n'))
     code, out, _ = lint(capsys, "--json", spec)
     (diag,) = json.loads(out)[0]["diagnostics"]
-    assert diag["code"] == "undefined-function"
+    assert code == 1 and diag["code"] == "undefined-function"
     assert diag["hint"] == "add import \"gates.reco\", which declares 'up'"
 
 
@@ -296,7 +296,7 @@ def test_a_typo_in_the_components_list_is_one_diagnostic(tmp_path, capsys):
     assert sum(m.startswith("the mask of ") and m.endswith(" lists 'grasp'") for m in messages) == 4
     assert sum(m.endswith(" binds 'grasp'") for m in messages) == 3
     code, text_out, _ = lint(capsys, spec)
-    assert text_out.count("  note: ") == 7
+    assert code == 1 and text_out.count("  note: ") == 7
     assert "1 file checked: 1 error, 0 warnings" in text_out
 
 

@@ -1,0 +1,1 @@
+"""The .reco language server (recospec lsp): see docs/editors.md."""
