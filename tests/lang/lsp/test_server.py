@@ -363,3 +363,14 @@ def test_requests_after_shutdown_are_refused():
     c.notify("exit")
     assert c.proc.wait(timeout=30) == 0
     c.close()
+
+
+def test_the_server_imports_nothing_heavy():
+    import subprocess
+    import sys
+
+    code = ("import sys; import recospec.cli.commands.lsp, recospec.lang.lsp.server; "
+            "heavy = [m for m in ('torch', 'mujoco', 'gymnasium') if m in sys.modules]; "
+            "print(heavy)")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    assert out.stdout.strip() == "[]"
