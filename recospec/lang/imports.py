@@ -139,10 +139,12 @@ class _Finder:
         out: list[tuple[str, Path]] = []
         for folder in self.folders(importer):
             try:
-                files = sorted(p for p in folder.glob("*.reco") if p.is_file())[:MAX_CANDIDATES]
-            except OSError:
-                continue
-            out.extend((p.name, p) for p in files)
+                real = folder.resolve()
+                files = sorted(p for p in folder.glob("*.reco")
+                               if p.is_file() and p.resolve().is_relative_to(real))
+            except (OSError, RuntimeError):
+                continue  # a file that links out of its folder is never read
+            out.extend((p.name, p) for p in files[:MAX_CANDIDATES])
         return out
 
     def library(self, text: str, path: Path) -> Library | None:

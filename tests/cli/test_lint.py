@@ -317,3 +317,18 @@ def test_quiet_with_json_is_a_usage_error(tmp_path, capsys):
     spec = write(tmp_path, "good.reco", CLEAN)
     code, _, err = lint(capsys, "-q", "--json", spec)
     assert code == 2 and "--json or -q" in err
+
+
+def test_a_library_linked_from_outside_the_folder_is_never_read(tmp_path, capsys):
+    outside = tmp_path / "outside"
+    outside.mkdir()
+    write(outside, "gates.reco", "kind object\ngate up(o: object) = pos(o).z > 0.5\n")
+    project = tmp_path / "project"
+    project.mkdir()
+    (project / "gates.reco").symlink_to(outside / "gates.reco")
+    spec = write(project, "task.reco", CLEAN.replace('  components reach\n',
+                                                      '  components reach\n  success up(cube)\n'))
+    code, out, _ = lint(capsys, "--json", spec)
+    (diag,) = json.loads(out)[0]["diagnostics"]
+    assert code == 1 and diag["code"] == "undefined-function"
+    assert diag["hint"] == "declare it, or import the file that does"  # not gates.reco

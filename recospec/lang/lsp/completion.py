@@ -84,6 +84,8 @@ class _Context:
         self.block = _block_of(self.heads[-1]) if self.heads else "top"
         self.task = _named(self.heads, "task")
         self.failure = _named(self.heads, "failure")
+        bind = re.match(r"bind\s+\w+\s*\(([^)]*)\)", self.heads[-1]) if self.heads else None
+        self.bound = [a.strip() for a in bind.group(1).split(",") if a.strip()] if bind else []
         start_line = braces[-1][0] if braces else 1
         self.statement, self.continues = _statement(lines, start_line, self.block)
 
@@ -199,8 +201,9 @@ class _Context:
                 return self.expression([*self.roles(), *self.task_names("entity")])
             return self.task_names("stage")
         if first == "gate" and self.block == "bind":
-            if ":" in stmt:
-                return self.expression([*self.roles(), *self.task_names("entity")])
+            if ":" in stmt:  # a gate rule sees the roles its bind passes, and the task's entities
+                return self.expression([*((a, "role") for a in self.bound),
+                                        *self.task_names("entity")])
             return [*self.task_names("stage"), ("*", "stage")]
         if first == "bind":
             if "(" in stmt:

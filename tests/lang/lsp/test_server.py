@@ -244,6 +244,14 @@ def test_completion_knows_what_may_stand_there(client, workspace):
     assert attributes == ["mass"]
     keywords = labels(client, path, text, "  stage lift\n", 2)
     assert {"entity", "failure", "success", "components"} <= set(keywords)
+    gate_rule = TASK.replace("    bind reach(g, o)\n",
+                             "    bind reach(g, o) {\n      gate reach: \n    }\n")
+    gated = workspace / "gated.reco"
+    client.open(gated.as_uri(), gate_rule)
+    in_gate = labels(client, gated, gate_rule, "gate reach: ", 12)
+    assert {"g", "o", "hand", "cube", "near"} <= set(in_gate)
+    stage_of_gate = labels(client, gated, gate_rule, "gate reach: ", 5)
+    assert set(stage_of_gate) == {"reach", "lift", "*"}
     failure_keywords = labels(client, path, text, "    role g", 4)
     assert {"role", "stages", "bind", "mask"} <= set(failure_keywords)
     assert "entity" not in failure_keywords
