@@ -16,13 +16,13 @@ from typing import Any, Literal
 from recospec.compiler.fingerprint import with_fingerprint
 from recospec.compiler.plan import CheckResult, Plan, StageGate, TermPlan
 from recospec.compiler.roles import RoleResult, RoleSolver
+from recospec.compiler.stages import completion_roles, stage_gates, tracked_stages
 from recospec.compiler.vocabulary import Vocabulary, vocabulary
 from recospec.descriptor.reading import Descriptor, read_partial
 from recospec.descriptor.rejection import Reason, Rejection
 from recospec.engine.closures import Grounder
 from recospec.errors import UsageError
 from recospec.lang import ir
-from recospec.lang.analysis import referenced_names
 from recospec.lang.labels import normalize_label
 
 Variant = Literal["M2", "M3", "M4", "potential"]
@@ -283,8 +283,8 @@ class _Compilation:
         solver = RoleSolver(grounder, failure, pool, {**vocab.names})
         needed = [a.name for _, _, b in wanted if b is not None for a in b.args]
         tracked = self.variant in ("M4", "potential") and bool(failure.stages)
-        completion_roles = _completion_roles(failure) if tracked else {}
-        needed += [r for r in completion_roles if r not in needed]
+        completing = completion_roles(failure) if tracked else {}
+        needed += [r for r in completing if r not in needed]
         assignment = solver.solve(needed)  # static: the trigger state is the reward's business
         roles = assignment.roles
         if assignment.truncated:
@@ -294,7 +294,7 @@ class _Compilation:
         for _, comp, bind in wanted:
             for arg in bind.args if bind is not None else ():
                 users.setdefault(arg.name, []).append(comp)
-        for role, stages in completion_roles.items():
+        for role, stages in completing.items():
             users.setdefault(role, []).extend(f"complete {s}" for s in stages)
         reported: set[str] = set()
         for index, comp, bind in wanted:
@@ -320,7 +320,7 @@ class _Compilation:
                 gates = stage_gates(bind, tracked_stages(failure, stage))
             terms.append(TermPlan(comp, index, tuple(a.name for a in bind.args), True, gates))
         if terms:
-            self.check_roles(failure, roles, list(completion_roles), users, reported)
+            self.check_roles(failure, roles, list(completing), users, reported)
         terms.sort(key=lambda t: t.index)  # stable: task-level terms keep their order
         # a role reported twice (used by two components) is one reason
         self.reasons = _dedupe_reasons(self.reasons)
@@ -370,35 +370,6 @@ class _Compilation:
         return ok_all
 
 
-def tracked_stages(failure: ir.FailureDecl, stage: str) -> tuple[str, ...]:
-    """The stages M4 tracks: the failure's, in order; a failure without a ``stages`` list stays
-    in the descriptor's stage."""
-    return tuple(s.name for s in failure.stages) or (stage,)
-
-
-def stage_gates(bind: ir.BindDecl, stages: tuple[str, ...]) -> tuple[StageGate, ...]:
-    """A bind's gate in each tracked stage: ``off``, else its first matching gate rule."""
-    off = {s.name for s in bind.off}
-    out = []
-    for stage in stages:
-        if stage in off:
-            out.append(StageGate(stage, off=True))
-            continue
-        expr, rule = select_gate(bind, stage)
-        out.append(StageGate(stage, expr, rule))
-    return tuple(out)
-
-
-def _completion_roles(failure: ir.FailureDecl) -> dict[str, list[str]]:
-    """The roles the failure's completions name, each with the stages whose completion does."""
-    roles = {r.name for r in failure.roles}
-    out: dict[str, list[str]] = {}
-    for c in failure.completions:
-        for name in sorted(referenced_names(c.expr) & roles):
-            out.setdefault(name, []).append(c.stage.name)
-    return out
-
-
 def task_level_terms(task: ir.TaskDecl, comp: str, index: int) -> list[TermPlan]:
     """M2's terms for one component: each task-level bind, once per instance of its class.
 
@@ -414,17 +385,6 @@ def task_level_terms(task: ir.TaskDecl, comp: str, index: int) -> list[TermPlan]
         TermPlan(comp, index, t, False, key=f"{comp}[{','.join(t)}]" if several else None)
         for t in tuples
     ]
-
-
-def select_gate(bind: ir.BindDecl, stage: str) -> tuple[ir.Expr | None, str | None]:
-    """The first gate rule of a binding whose stage list contains ``stage`` (or ``*``)."""
-    for rule in bind.gates:
-        if rule.stages is None:
-            return rule.expr, "*"
-        names = [s.name for s in rule.stages]
-        if stage in names:
-            return rule.expr, ", ".join(names)
-    return None, None
 
 
 def _dedupe_reasons(reasons: list[Reason]) -> list[Reason]:

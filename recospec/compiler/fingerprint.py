@@ -8,6 +8,9 @@ from __future__ import annotations
 
 import hashlib
 import json
+from typing import Any
+
+from pydantic import BaseModel
 
 from recospec.compiler.plan import Plan
 from recospec.lang import ir
@@ -18,7 +21,7 @@ from recospec.lang.memo import by_identity
 def spec_fingerprint(spec: ir.Spec) -> str:
     """Stable hash of the spec's meaning: spans, file paths and formatting do not count."""
     skip = frozenset({"span", "path", "root"})  # where a spec lives is not what it means
-    return _stable_hash(ir.strip_spans(spec, skip), lambda: ir.digest(spec, skip=skip))
+    return _stable_hash(ir.strip_spans(spec, skip), lambda: digest(spec, skip=skip))
 
 
 def _stable_hash(data, deep_fallback) -> str:
@@ -50,7 +53,61 @@ def with_fingerprint(spec: ir.Spec, plan: Plan) -> Plan:
         "completions": [ir.strip_spans(c) if c is not None else None for c in plan.completions],
         "pays": list(plan.pays),
     }
-    digest = _stable_hash(payload, lambda: ir.digest(payload))
+    digest = _stable_hash(payload, lambda: digest(payload))
     from dataclasses import replace
 
     return replace(plan, fingerprint=digest[:32])
+
+
+def digest(value: Any, *, skip: frozenset[str] = frozenset({"span"})) -> str:
+    """A stable SHA-256 of IR (or plain data) spans aside, computed without recursion.
+
+    Fields in ``skip`` are left out (the fingerprint also skips file paths). Dict keys are
+    hashed in sorted order, so the digest does not depend on field declaration order.
+    """
+    h = hashlib.sha256()
+    stack: list[Any] = [value]
+    while stack:
+        item = stack.pop()
+        if isinstance(item, _Close):
+            h.update(item.mark)
+        elif isinstance(item, BaseModel):
+            names = sorted(n for n in type(item).model_fields if n not in skip)
+            h.update(b"{" + type(item).__name__.encode())
+            stack.append(_CLOSE_OBJ)
+            for name in reversed(names):
+                stack.append(getattr(item, name))
+                stack.append(_Key(name))
+        elif isinstance(item, dict):
+            h.update(b"{")
+            stack.append(_CLOSE_OBJ)
+            for k in sorted((k for k in item if k not in skip), key=str, reverse=True):
+                stack.append(item[k])
+                stack.append(_Key(str(k)))
+        elif isinstance(item, (list, tuple)):
+            h.update(b"[")
+            stack.append(_CLOSE_LIST)
+            stack.extend(reversed(item))
+        elif isinstance(item, _Key):
+            h.update(b"\x00k" + item.name.encode() + b"\x00")
+        else:
+            h.update(b"\x00v" + json.dumps(item).encode() + b"\x00")
+    return h.hexdigest()
+
+
+class _Close:
+    __slots__ = ("mark",)
+
+    def __init__(self, mark: bytes):
+        self.mark = mark
+
+
+class _Key:
+    __slots__ = ("name",)
+
+    def __init__(self, name: str):
+        self.name = name
+
+
+_CLOSE_OBJ = _Close(b"}")
+_CLOSE_LIST = _Close(b"]")

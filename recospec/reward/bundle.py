@@ -127,3 +127,60 @@ class Bundle:
         """Every ``latched`` memory sees the state just scored."""
         for latch in self.latches:
             latch.update(next_view, self.backend)
+
+
+def shares(bundle: Bundle, u, gates, phis, size: int | None = None) -> list:
+    """Each term's share of progress within stage ``u`` (potential variant): its gated
+    potential clipped to [0, 1], over the number of terms on in that stage; 0 when off."""
+    stages = bundle.stages
+    if size is None:
+        if stages and u >= stages:
+            return [0.0] * len(phis)
+        on = [not (t.gates and t.gates[u] is OFF) for t in bundle.terms]
+        count = sum(on)
+        return [min(max(g * phi, 0.0), 1.0) / count if o else 0.0
+                for o, g, phi in zip(on, gates, phis)]
+    live = u < stages if stages else np.ones(size, dtype=bool)
+    on = [live & (_on_rows(t, u, stages) if t.gates else True) for t in bundle.terms]
+    count = np.zeros(size)
+    for o in on:
+        count = count + o
+    safe = np.maximum(count, 1.0)
+    return [np.where(o, np.minimum(np.maximum(g * phi, 0.0), 1.0) / safe, 0.0)
+            for o, g, phi in zip(on, gates, phis)]
+
+
+def sum_rows(values: list, size: int) -> np.ndarray:
+    """Sum in list order (the scalar path's order, so a row equals its single evaluation)."""
+    total = np.zeros(size)
+    for v in values:
+        total = total + v
+    return total
+
+
+def _on_rows(term, u: np.ndarray, stages: int) -> np.ndarray:
+    off = np.array([g is OFF for g in term.gates] + [True], dtype=bool)
+    return ~off[np.minimum(u, stages)]
+
+
+
+def latch_rows(groups, n: int) -> list[np.ndarray]:
+    """Each latch's memory over the whole batch (slots in bundle order)."""
+    out: list[np.ndarray] = []
+    for index, bundle in groups:
+        for i, latch in enumerate(bundle.latches):
+            if i == len(out):
+                out.append(np.zeros(n, dtype=bool))
+            if index is None:
+                out[i] = np.asarray(latch.seen, dtype=bool).copy()
+            else:
+                out[i][index] = latch.seen
+    return out
+
+
+def restore_latch_rows(groups, saved: list[np.ndarray], keep: np.ndarray) -> None:
+    """Put back the memories of the rows that were not re-triggered."""
+    for index, bundle in groups:
+        for i, latch in enumerate(bundle.latches[: len(saved)]):
+            rows = slice(None) if index is None else index
+            latch.seen = np.where(keep[rows], saved[i][rows], latch.seen)

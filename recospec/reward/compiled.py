@@ -17,7 +17,6 @@ import numpy as np
 from recospec.compiler.plan import Plan
 from recospec.compiler.roles import RoleSolver, needed_roles
 from recospec.compiler.vocabulary import vocabulary
-from recospec.descriptor.rejection import Reason, Rejection
 from recospec.engine.backends import ARRAY, SCALAR
 from recospec.engine.bound import GroundingError
 from recospec.engine.closures import Grounder
@@ -31,12 +30,13 @@ from recospec.engine.state import (
     state_row,
     take_rows,
 )
-from recospec.errors import DescriptorError, StateError
+from recospec.errors import StateError
 from recospec.lang import ir
 from recospec.lang.analysis import reads_state
-from recospec.reward.bundle import OFF, Bundle
+from recospec.reward.bundle import Bundle, latch_rows, restore_latch_rows, shares, sum_rows
 from recospec.reward.output import TERM_FIELDS, RewardOutput, TermValue
 from recospec.reward.penalties import ActionPenalties
+from recospec.reward.trigger import check_filters_batched, resolve_roles
 
 
 class CompiledReward:
@@ -143,32 +143,7 @@ class CompiledReward:
         return bundle
 
     def _resolve(self, trigger_row: Mapping) -> dict[str, str]:
-        if not self.plan.deferred and not self._state_filtered:
-            return dict(self._fixed)
-        grounder = Grounder(self.spec, self.task)
-        result = self._solver(grounder).solve(self._needed, trigger_row)
-        reasons = []
-        for name in self._needed:
-            r = result.roles.get(name)
-            if r is not None and r.blocked_by:
-                continue  # unfilled only because an earlier role is; that one is reported
-            if r is None or r.status == "unfilled":
-                reasons.append(Reason(
-                    code="missing_role", field="$.entities", value=list(self.plan.pool),
-                    message=f"expected the trigger state to leave a candidate for role '{name}', "
-                    f"found {r.reason if r else 'none'}",
-                    hint="the scene does not show the failure the descriptor reports",
-                ))
-            elif r.status != "resolved":
-                reasons.append(Reason(
-                    code="ambiguous_entity", field="$.entities", value=list(r.candidates),
-                    message=f"expected one entity for role '{name}' on the trigger state, "
-                    f"found {len(r.candidates)}: {', '.join(r.candidates)}",
-                    hint="add a `choose` clause to the role or name the entity",
-                ))
-        if reasons:
-            raise DescriptorError(Rejection(reasons=tuple(reasons), task=self.plan.task))
-        return {n: r.value for n, r in result.roles.items()} | self._fixed
+        return resolve_roles(self, trigger_row)
 
     def _install(self, trigger_state: Mapping | None, *, keep_history: bool = False) -> None:
         u0 = self.plan.start
@@ -224,25 +199,7 @@ class CompiledReward:
         self._ready = True
 
     def _check_filters_batched(self, trigger_state: Mapping) -> None:
-        """Statically resolved roles whose filters read state, checked on every batch row at once.
-
-        A row whose scene does not satisfy a filter rejects exactly as a single trigger would.
-        """
-        grounder = Grounder(self.spec, self.task, ARRAY)
-        ok = None
-        for name in needed_roles(self._failure, self._needed):
-            role = self._failure.role(name)
-            if role is None or role.where is None or not reads_state(self.spec, role.where):
-                continue
-            bound = grounder.bind(role.where, self._fixed)
-            view = make_view(trigger_state, bound.reads.keys, True)
-            for slot in bound.triggers:
-                slot.measure(view)
-            verdict = np.asarray(bound.fn(view), dtype=bool)
-            ok = verdict if ok is None else ok & verdict
-        if ok is not None and not bool(np.all(ok)):
-            bad = int(np.flatnonzero(~ok)[0])
-            self._resolve(state_row(trigger_state, bad))  # raises the rejection for that row
+        check_filters_batched(self, trigger_state)
 
     @property
     def bindings(self) -> list[dict[str, str]]:
@@ -294,15 +251,15 @@ class CompiledReward:
         gates = [bundle.gate(t, u, view) for t in bundle.terms]
         if self.variant == "potential":
             ngates = [bundle.gate(t, nu, next_view) for t in bundle.terms]
-            shares = _shares(bundle, u, gates, phis)
-            nshares = _shares(bundle, nu, ngates, next_phis)
-            for t, phi, nphi, g, c, nc in zip(bundle.terms, phis, next_phis, gates, shares, nshares):
+            parts = shares(bundle, u, gates, phis)
+            nparts = shares(bundle, nu, ngates, next_phis)
+            for t, phi, nphi, g, c, nc in zip(bundle.terms, phis, next_phis, gates, parts, nparts):
                 contribution = ops.sanitize(self.gamma * nc - c)
                 terms[t.name] = TermValue(phi, nphi, nphi - phi, g, contribution)
                 total += contribution
             staged = self.gamma * nu - u if self.stage_names else 0.0
             rank, nrank = (u, nu) if self.stage_names else (0, 0)
-            potential = (rank + sum(shares), nrank + sum(nshares))
+            potential = (rank + sum(parts), nrank + sum(nparts))
         else:
             potential = None
             for t, phi, nphi, g in zip(bundle.terms, phis, next_phis, gates):
@@ -382,11 +339,11 @@ class CompiledReward:
             sub_total = np.zeros(size)
             if potential:
                 ngates = [bundle.gate(t, nu, next_view, size) for t in bundle.terms]
-                shares = _shares(bundle, u, gates, phis, size)
-                nshares = _shares(bundle, nu, ngates, nphis, size)
-                contributions = [ops.sanitize(self.gamma * nc - c) for c, nc in zip(shares, nshares)]
+                parts = shares(bundle, u, gates, phis, size)
+                nparts = shares(bundle, nu, ngates, nphis, size)
+                contributions = [ops.sanitize(self.gamma * nc - c) for c, nc in zip(parts, nparts)]
                 rank, nrank = (u, nu) if self.stage_names else (np.zeros(size), np.zeros(size))
-                sub_phi, sub_nphi = rank + _sum(shares, size), nrank + _sum(nshares, size)
+                sub_phi, sub_nphi = rank + sum_rows(parts, size), nrank + sum_rows(nparts, size)
                 if index is None:
                     phi_all, nphi_all = sub_phi, sub_nphi
                 else:
@@ -436,68 +393,14 @@ class CompiledReward:
         rows = np.asarray(rows, dtype=np.intp)
         merged = merge_rows(self._trigger, trigger_state, rows)
         stream = self._stream
-        stage, latches = self._u.copy(), self._latch_rows()
+        stage, latches = self._u.copy(), latch_rows(self._groups, len(self._u))
         self._install(merged, keep_history=True)
         keep = np.ones(len(self._u), dtype=bool)
         keep[rows] = False
         self._u = np.where(keep, stage, self._u)
-        self._restore_latch_rows(latches, keep)
+        restore_latch_rows(self._groups, latches, keep)
         self._stream = merge_rows(stream, trigger_state, rows) if isinstance(stream, Mapping) else stream
         self.penalties.reset_rows(rows)
-
-    def _latch_rows(self) -> list[np.ndarray]:
-        """Each latch's memory over the whole batch (slots in bundle order)."""
-        n = len(self._u)
-        out: list[np.ndarray] = []
-        for index, bundle in self._groups:
-            for i, latch in enumerate(bundle.latches):
-                if i == len(out):
-                    out.append(np.zeros(n, dtype=bool))
-                if index is None:
-                    out[i] = np.asarray(latch.seen, dtype=bool).copy()
-                else:
-                    out[i][index] = latch.seen
-        return out
-
-    def _restore_latch_rows(self, saved: list[np.ndarray], keep: np.ndarray) -> None:
-        for index, bundle in self._groups:
-            for i, latch in enumerate(bundle.latches[: len(saved)]):
-                rows = slice(None) if index is None else index
-                latch.seen = np.where(keep[rows], saved[i][rows], latch.seen)
-
-
-def _shares(bundle: Bundle, u, gates, phis, size: int | None = None) -> list:
-    """Each term's share of progress within stage ``u`` (potential variant): its gated
-    potential clipped to [0, 1], over the number of terms on in that stage; 0 when off."""
-    stages = bundle.stages
-    if size is None:
-        if stages and u >= stages:
-            return [0.0] * len(phis)
-        on = [not (t.gates and t.gates[u] is OFF) for t in bundle.terms]
-        count = sum(on)
-        return [min(max(g * phi, 0.0), 1.0) / count if o else 0.0
-                for o, g, phi in zip(on, gates, phis)]
-    live = u < stages if stages else np.ones(size, dtype=bool)
-    on = [live & (_on_rows(t, u, stages) if t.gates else True) for t in bundle.terms]
-    count = np.zeros(size)
-    for o in on:
-        count = count + o
-    safe = np.maximum(count, 1.0)
-    return [np.where(o, np.minimum(np.maximum(g * phi, 0.0), 1.0) / safe, 0.0)
-            for o, g, phi in zip(on, gates, phis)]
-
-
-def _sum(values: list, size: int) -> np.ndarray:
-    """Sum in list order (the scalar path's order, so a row equals its single evaluation)."""
-    total = np.zeros(size)
-    for v in values:
-        total = total + v
-    return total
-
-
-def _on_rows(term, u: np.ndarray, stages: int) -> np.ndarray:
-    off = np.array([g is OFF for g in term.gates] + [True], dtype=bool)
-    return ~off[np.minimum(u, stages)]
 
 
 def _completion_roles(failure: ir.FailureDecl, plan: Plan) -> set[str]:

@@ -11,7 +11,8 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from states import ROOT, plan_of, spec_of
 
-from recospec.compiler.algorithm import VARIANTS, check, select_gate
+from recospec.compiler.algorithm import VARIANTS, check
+from recospec.compiler.stages import select_gate
 from recospec.descriptor.rejection import REJECTION_CODES
 from recospec.errors import DescriptorError, UsageError
 from recospec.lang.labels import normalize_label
