@@ -6,9 +6,10 @@ commands from overpowering a residual ``a = clip(a_b + beta * scale * a_r)`` (fa
 "A residual-recovery experiment"):
 
 - **Moves are soft.** ``a_xyz = clip(GAIN * (target - grip), -MAX_SPEED, MAX_SPEED)`` with
-  ``GAIN = 5`` per metre: a residual of 0.25 shifts the base's resting point by 5 cm (gain 10
-  would give 2.5 cm), and ``MAX_SPEED = 0.75`` leaves a quarter of the action range free even
-  while the base moves at full speed, so the sum is not clipped away.
+  ``GAIN = 8`` per metre: a residual of 0.25 shifts the base's resting point by 3.1 cm (gain 10
+  would give 2.5 cm), which is what corrects each weakness of recospec/fetch/weakness.py, and
+  ``MAX_SPEED = 0.8`` leaves a fifth of the action range free even while the base moves at full
+  speed, so the sum is not clipped away.
 - **The gripper is a sign.** Fetch's finger servos target the current opening plus the
   command, so any positive command opens fully and any negative one closes with full force
   (docs/fetch.md). The base commands ``+GRIP_COMMAND`` (open) or ``-GRIP_COMMAND`` (close),
@@ -38,6 +39,8 @@ GAIN = 8.0  # action units per metre of error
 MAX_SPEED = 0.8  # largest |action| per axis the scripted moves command
 GRIP_COMMAND = 0.2  # the base's open (+) / close (-) command magnitude
 OPEN, CLOSE, KEEP = 1.0, -1.0, 0.0  # gripper intents; KEEP holds the last one
+SETTLED_SPEED = 0.02  # m/s: the grip site has (nearly) stopped
+SETTLE_MIN_STEPS = 3  # a phase is not judged settled before this many steps
 
 #: Every phase name the scripted controllers use; the latent's one-hot follows this order.
 PHASES = ("approach", "descend", "close", "lift", "carry", "lower", "release", "retreat",
@@ -60,7 +63,19 @@ def fixed(point) -> Target:
 
 @dataclass(eq=False)
 class Phase:
-    """One leg of a script: go to ``target`` with the fingers ``gripper`` (OPEN/CLOSE/KEEP)."""
+    """One leg of a script: go to ``target`` with the fingers ``gripper`` (OPEN/CLOSE/KEEP).
+
+    ``bias`` is a weakness of the base (recospec/fetch/weakness.py): what it adds to the true
+    target when it perceives it (a grasp point off to one side, a reach that stops short, a lid
+    face seen too near). The phase aims at ``target + bias`` and judges its own end by that aim,
+    as a policy with that error would; :meth:`Script.command` with ``ideal=True`` gives the action
+    the same phase would command without the error (what a perfect residual restores).
+    ``ideal_gripper`` is the same for the fingers: the intent the phase would have without the
+    weakness (``OPEN`` for a base that never lets go of what it did not pick itself).
+    ``settle``: the phase also ends once the grip site has stopped (< ``SETTLED_SPEED``) within
+    this distance of its aim: an arm that came to rest short of its aim (held off by a residual,
+    or blocked) is as close as it gets, and a closed-loop policy moves on from there.
+    """
 
     name: str
     target: Target
@@ -74,19 +89,33 @@ class Phase:
     goal: Sequence[float] | None = None
     #: with ``gripper=OPEN``: hold each finger at this opening (m) instead of fully open
     opening: float | None = None
+    bias: Target | None = None
+    ideal_gripper: float | None = None
+    settle: float | None = None
+
+    def aim(self, view: ObsView, ideal: bool = False) -> np.ndarray:
+        target = self.target(view)
+        if self.bias is None or ideal:
+            return target
+        return target + self.bias(view)
 
     def done(self, view: ObsView, steps: int) -> bool:
         if steps >= self.max_steps:
             return True
         if steps < self.min_steps:
             return False
+        if self.settle is not None and steps >= SETTLE_MIN_STEPS and (
+                np.linalg.norm(view.grip_vel) < SETTLED_SPEED
+                and np.linalg.norm(self.aim(view) - view.grip) < self.settle):
+            return True
         if self.until is not None:
             return bool(self.until(view))
-        return bool(np.linalg.norm(self.target(view) - view.grip) < self.tol)
+        return bool(np.linalg.norm(self.aim(view) - view.grip) < self.tol)
 
 
 class Script:
-    """Runs phases in order; the last phase repeats forever (a script ends by idling)."""
+    """Runs phases in order; the last phase repeats until it is done, then the script is
+    ``complete`` (a job's script; the base policy then plans its next job)."""
 
     def __init__(self, phases: Sequence[Phase], gripper_command: float = GRIP_COMMAND,
                  gain: float = GAIN, max_speed: float = MAX_SPEED):
@@ -99,6 +128,7 @@ class Script:
         self.steps = 0
         self.grip_intent = OPEN
         self.last_target: np.ndarray | None = None
+        self.complete = False
 
     @property
     def phase(self) -> Phase:
@@ -108,19 +138,34 @@ class Script:
     def finished(self) -> bool:
         return self.index == len(self.phases) - 1
 
+    def advance(self, view: ObsView) -> None:
+        """Move past every phase that is done; the last one done makes the script complete."""
+        while not self.complete and self.phase.done(view, self.steps):
+            if self.finished:
+                self.complete = True
+            else:
+                self.index += 1
+                self.steps = 0
+
     def act(self, view: ObsView) -> np.ndarray:
-        while not self.finished and self.phase.done(view, self.steps):
-            self.index += 1
-            self.steps = 0
+        self.advance(view)
         phase = self.phase
-        target = phase.target(view)
         if phase.gripper != KEEP:
             self.grip_intent = phase.gripper
         self.steps += 1
-        self.last_target = target
-        move = move_action(view.grip, target, self.gain, self.max_speed)
-        grip = self.grip_intent * self.gripper_command
-        if phase.opening is not None and self.grip_intent == OPEN:
+        self.last_target = phase.aim(view)
+        return self.command(view)
+
+    def command(self, view: ObsView, ideal: bool = False) -> np.ndarray:
+        """The action of the current phase (no state changes); ``ideal``: without the phase's
+        weakness (its ``bias`` and ``ideal_gripper``), for the oracle residual."""
+        phase = self.phase
+        move = move_action(view.grip, phase.aim(view, ideal), self.gain, self.max_speed)
+        intent = self.grip_intent
+        if ideal and phase.ideal_gripper is not None:
+            intent = phase.ideal_gripper
+        grip = intent * self.gripper_command
+        if phase.opening is not None and intent == OPEN:
             # the servo targets the opening plus the command: this command holds `opening`
             error = phase.opening - float(np.mean(view.fingers))
             grip = float(np.clip(error, -self.gripper_command, self.gripper_command))

@@ -31,7 +31,7 @@ from . import skills as S
 from .controllers import CLOSE, OPEN, Phase, Script, fixed
 from .failures import FAILURES
 from .observation import ObsView, obs_layout
-from .tasks import TASKS, Receptacle
+from .tasks import TASKS
 
 HELD = ("can_held_not_released", "object_grasped_not_inserted")
 BIN_OPENING_Z = 0.45  # a held can goes over the bin's opening at least this high
@@ -75,10 +75,9 @@ class ScriptedRecovery:
         if self.failure == "unclosed_lid":
             return [*S.push_lid(z, self.bindings["lid"]), S.hold_forever(None, OPEN)]
         obj, target = self.bindings["obj"], self.bindings["target"]
-        receptacle = self.task.receptacles[target]
         hang = S.HANG.get(self.task.objects[obj].name, S.DEFAULT_HANG)
         spot = S.set_down_point(self.task, target, obj,
-                                self._free_spot(view, receptacle, obj, hang))
+                                S.free_spot(self.task, view, target, obj, hang))
         if self.failure == "can_held_not_released":
             over = np.array([spot[0], spot[1], max(view.grip[2], BIN_OPENING_Z)])
             return [Phase("carry", fixed(over), CLOSE, tol=0.02, max_steps=40, obj=obj,
@@ -93,16 +92,3 @@ class ScriptedRecovery:
         else:
             phases.append(S.lift(z, CLOSE))
         return [*phases, *S.place(spot, z, obj, max_lower=None), S.hold_forever(None, OPEN)]
-
-    def _free_spot(self, view: ObsView, receptacle: Receptacle, obj: str,
-                   hang: float) -> np.ndarray:
-        """The drop spot of ``receptacle`` farthest from the objects already in it."""
-        goal = next(r for r, v in self.task.receptacles.items() if v is receptacle)
-        slots = max(sum(1 for o in self.task.objects if self.task.goals[o] == goal), 1)
-        spots = [S.drop_point(receptacle, k, slots, hang) for k in range(slots)]
-        others = [view.pos(o) for o in self.task.objects if o != obj]
-        nearby = [p for p in others if np.linalg.norm(p[:2] - np.asarray(receptacle.centre))
-                  < 0.15]
-        if not nearby:
-            return spots[0]
-        return max(spots, key=lambda s: min(np.linalg.norm(s[:2] - p[:2]) for p in nearby))

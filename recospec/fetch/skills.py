@@ -12,7 +12,7 @@ from __future__ import annotations
 import numpy as np
 
 from . import layout as L
-from .controllers import CLOSE, KEEP, OPEN, Phase, fixed
+from .controllers import CLOSE, KEEP, OPEN, SETTLED_SPEED, Phase, fixed
 from .observation import ObsView
 from .tasks import Receptacle, TaskDef
 
@@ -23,7 +23,6 @@ FLOOR_GRIP_Z = 0.02  # lowest grip-site height over the floor
 #: An upright can is pinched with the grip site this far above its centre: the palm (5.2 cm
 #: above the grip site) must clear the can's top (6 cm above its centre), or it tips the can.
 CAN_GRIP_ABOVE = 0.02
-SETTLED_SPEED = 0.02  # m/s: the fingers close only once the gripper has (nearly) stopped
 #: A held object's lowest point is about this far below the grip site (an upright can: its
 #: centre 2 cm below plus half its height; the rest hang at most ~2.5 cm).
 HANG = {"can": 0.08}
@@ -35,6 +34,9 @@ CLOSE_STEPS = 6  # Fetch's fingers take ~0.1 s (3 steps) to close; a margin
 #: its widest extent across y plus ~1 cm, so the fingers brush fewer neighbours.
 OPENING = {"broccoli": 0.034, "pumpkin": 0.044, "can": 0.047}
 RELEASE_STEPS = 5
+#: A pick's approach and descent also end once the arm has stopped within this distance of
+#: their aim (``Phase.settle``): held off by a residual or blocked, it closes where it is.
+SETTLE = 0.07
 
 
 def grasp_z(task: TaskDef, view: ObsView, obj: str) -> float:
@@ -67,6 +69,20 @@ def drop_point(receptacle: Receptacle, slot: int = 0, slots: int = 1,
     else:
         xy = np.array([cx, cy])
     return np.array([xy[0], xy[1], rim_z(receptacle) + hang + RELEASE_CLEARANCE])
+
+
+def free_spot(task: TaskDef, view: ObsView, goal: str, obj: str,
+              hang: float = DEFAULT_HANG) -> np.ndarray:
+    """The drop spot of receptacle ``goal`` (one per object that belongs there) farthest from
+    the other objects already in or near it, for ``obj`` hanging ``hang`` below the grip."""
+    receptacle = task.receptacles[goal]
+    slots = max(sum(1 for o in task.objects if task.goals[o] == goal), 1)
+    spots = [drop_point(receptacle, k, slots, hang) for k in range(slots)]
+    nearby = [view.pos(o) for o in task.objects if o != obj
+              and np.linalg.norm(view.pos(o)[:2] - np.asarray(receptacle.centre)) < 0.15]
+    if not nearby:
+        return spots[0]
+    return max(spots, key=lambda s: min(np.linalg.norm(s[:2] - p[:2]) for p in nearby))
 
 
 #: The lowest the grip site goes into each receptacle to set an object down (the arm reaches
@@ -107,8 +123,14 @@ def _over(target, tol: float):
     return lambda v: bool(np.linalg.norm(target(v)[:2] - v.grip[:2]) < tol)
 
 
-def pick(task: TaskDef, obj: str, safe_z: float) -> list[Phase]:
-    """Up, across above ``obj``, down, close, up again: the object in the fingers."""
+def pick(task: TaskDef, obj: str, safe_z: float, offset=None, short: float = 0.0) -> list[Phase]:
+    """Up, across above ``obj``, down, close, up again: the object in the fingers.
+
+    ``offset`` (x, y, z; metres) is a perception error of the grasp point, aimed at in the
+    approach and the descent; ``short`` a descent that stops that much higher than the grasp
+    height (recospec/fetch/weakness.py). Both are the phases' ``bias``: the true grasp point
+    stays their ``target``.
+    """
 
     def above(view: ObsView) -> np.ndarray:
         p = view.pos(obj)
@@ -118,17 +140,26 @@ def pick(task: TaskDef, obj: str, safe_z: float) -> list[Phase]:
         p = view.pos(obj)
         return np.array([p[0], p[1], grasp_z(task, view, obj)])
 
+    xy = np.zeros(3) if offset is None else np.asarray(offset, dtype=np.float64) * [1, 1, 0]
+    down = xy + [0.0, 0.0, short + (0.0 if offset is None else float(offset[2]))]
+    approach_bias = (lambda v: xy.copy()) if xy.any() else None
+    descend_bias = (lambda v: down.copy()) if down.any() else None
+
     def high_or_over(view: ObsView) -> bool:  # no need to climb when right above it already
-        return bool(view.grip[2] > safe_z - 0.04 or _over(above, 0.04)(view))
+        return bool(view.grip[2] > safe_z - 0.04 or _over(lambda v: above(v) + xy, 0.04)(view))
+
+    def reached(view: ObsView) -> bool:
+        aim = at(view) + down
+        return bool(np.linalg.norm(aim - view.grip) < 0.005
+                    and np.linalg.norm(view.grip_vel) < SETTLED_SPEED)
 
     opening = OPENING.get(task.objects[obj].name)
     return [
         Phase("lift", _Anchor(safe_z), OPEN, max_steps=20, until=high_or_over),
-        Phase("approach", above, OPEN, max_steps=40, until=_over(above, 0.025), obj=obj,
-              opening=opening),
-        Phase("descend", at, OPEN, max_steps=35, obj=obj, opening=opening,
-              until=lambda v: bool(np.linalg.norm(at(v) - v.grip) < 0.005
-                                   and np.linalg.norm(v.grip_vel) < SETTLED_SPEED)),
+        Phase("approach", above, OPEN, max_steps=40, obj=obj, opening=opening,
+              until=_over(lambda v: above(v) + xy, 0.025), bias=approach_bias, settle=SETTLE),
+        Phase("descend", at, OPEN, max_steps=35, obj=obj, opening=opening, until=reached,
+              bias=descend_bias, settle=SETTLE),
         Phase("close", _Anchor(0.0), CLOSE, min_steps=CLOSE_STEPS, max_steps=CLOSE_STEPS,
               until=lambda v: True, obj=obj),
         Phase("lift", _Anchor(safe_z), CLOSE, max_steps=25, obj=obj,
@@ -146,15 +177,20 @@ def carry(point, safe_z: float, obj: str | None, fingers: float = CLOSE,
 
 
 def place(point, safe_z: float, obj: str | None,
-          max_lower: float | None = MAX_LOWER) -> list[Phase]:
+          max_lower: float | None = MAX_LOWER, hold: bool = False) -> list[Phase]:
     """Carry to above ``point``, lower to it (at most ``max_lower`` below transit height; None:
-    all the way), open, back up a little."""
+    all the way), open, back up a little. ``hold``: instead of opening, stay there with the
+    fingers closed (a base that never lets go; the phase's ideal intent is still to open)."""
     p = np.asarray(point, dtype=np.float64).copy()
     if max_lower is not None:
         p[2] = max(p[2], safe_z - max_lower)
+    phases = [carry(p, safe_z, obj),
+              Phase("lower", fixed(p), CLOSE, tol=0.02, max_steps=25, obj=obj, goal=p)]
+    if hold:
+        return [*phases, Phase("hold", fixed(p), CLOSE, max_steps=10**9, until=lambda v: False,
+                               obj=obj, goal=p, ideal_gripper=OPEN)]
     return [
-        carry(p, safe_z, obj),
-        Phase("lower", fixed(p), CLOSE, tol=0.02, max_steps=25, obj=obj, goal=p),
+        *phases,
         Phase("release", fixed(p), OPEN, min_steps=RELEASE_STEPS, max_steps=RELEASE_STEPS,
               until=lambda v: True, obj=obj, goal=p),
         Phase("retreat", fixed([p[0], p[1], max(p[2] + 0.06, safe_z)]), OPEN, max_steps=10,
@@ -239,11 +275,14 @@ def round_lid(safe_z: float, to_outer: bool, fingers: float = KEEP) -> list[Phas
             Phase(name, second, fingers, max_steps=25, until=_over(second, 0.03))]
 
 
-def push_lid(safe_z: float, hinge: str = "toolbox_lid") -> list[Phase]:
+def push_lid(safe_z: float, hinge: str = "toolbox_lid", follow: float | None = None) -> list[Phase]:
     """Fingers closed, round the open lid to its outer face, then push it down to closed.
 
     The push target leads the lid by 0.4 rad along its arc, 1.5 cm inside its face, as the
     physics test that closed it from 0.6-1.6 rad does (tests/fetch/test_physics.py).
+    ``follow``: a base too soft to shut it (recospec/fetch/weakness.py): its push aims at the
+    lid's face as it is now, ``follow`` metres outside it, instead of ahead of it and inside;
+    the difference is the push phase's ``bias``.
     """
     def start(view: ObsView) -> np.ndarray:
         return lid_point(view.angle(hinge), 0.14, 0.08)
@@ -254,12 +293,17 @@ def push_lid(safe_z: float, hinge: str = "toolbox_lid") -> list[Phase]:
     def closed(view: ObsView) -> bool:
         return view.angle(hinge) < 0.03
 
+    def soft(view: ObsView) -> np.ndarray:
+        return lid_point(view.angle(hinge), 0.14, follow) - push(view)
+
+    bias = None if follow is None else soft
+
     return [
         lift(safe_z, CLOSE),
         *round_lid(safe_z, to_outer=True, fingers=CLOSE),
         Phase("lid_approach", lambda v: np.r_[start(v)[:2], safe_z], CLOSE, tol=0.03,
               max_steps=30, obj=hinge),
         Phase("lid_approach", start, CLOSE, tol=0.02, max_steps=30, obj=hinge),
-        Phase("lid_push", push, CLOSE, max_steps=80, until=closed, obj=hinge),
+        Phase("lid_push", push, CLOSE, max_steps=80, until=closed, obj=hinge, bias=bias),
         lift(safe_z, OPEN, name="retreat"),
     ]

@@ -1,0 +1,156 @@
+"""What the frozen VLA's stand-in gets wrong off-nominal: one weakness per failure situation.
+
+The scripted base (:mod:`recospec.fetch.base_policy`) acts in closed loop: every job is planned
+from what it sees, so a dropped can is simply picked again. A closed-loop VLA is nonetheless
+brittle in states its demonstrations never showed (the paper's M1 recovers 0.37): this module
+says, for each such state, what the base gets wrong. Each weakness is
+
+- **keyed off what the base perceives** when it starts a job (a lying can, an object on the
+  floor, an object in a receptacle, an object right under its open hand, an object already in
+  its fingers, a lid seen from its outer side), never off the env's ``info["failure"]``: the
+  same state reached any other way (an injected drop, a residual's nudge) meets the same
+  weakness;
+- **consistent**: a fixed size and direction per situation, so that an actor that sees only
+  the base's latent can learn the correction (the latent shows the biased aim beside the true
+  object position, the phase and the lid angle);
+- **small enough for a bounded residual**: the base's move law is ``GAIN * error`` (5 per metre),
+  so a residual of ``0.25 * a_r`` holds the arm up to 5 cm from the base's aim; every offset here
+  is at most that, and the gripper weakness flips with ``|a_r[3]| > 0.4`` at scale 0.5.
+
+========================== ============================== ===================================
+situation the base sees     weakness                       failures that start there
+========================== ============================== ===================================
+object in a receptacle      reach stops ``RIM_SHORT`` high   wrong_{broccoli,corn,pumpkin}_...
+that is not its goal
+object on the floor, in a   reach stops ``FLOOR_SHORT``     dropped_vegetable_on_ground,
+task whose objects start    high                            dropped_can_on_ground
+on the table
+a can lying on the table    grasp point ``LYING_OFFSET``    fallen_can_on_table
+                            off its axis (+y)
+an object right under the   grasp point ``UNDER_HAND_OFFSET`` dropped_vegetable_on_table,
+open hand at the job start  off (-y)                        dropped_box, dropped_cable
+an object already in the    carries it there, lowers it,    can_held_not_released,
+fingers at the job start    never opens                     object_grasped_not_inserted
+the lid, job begun on its   sees the face ``LID_SHALLOW``   unclosed_lid
+outer side                  near: pushes too softly
+========================== ============================== ===================================
+
+docs/fetch.md ("The base policy") says why a VLA would plausibly show each, and
+docs/results/ceiling.md what each leaves of the base alone and what a bounded oracle gets back.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from . import layout as L
+from . import skills as S
+from .observation import ObsView
+from .tasks import TaskDef
+
+#: Reaching into a receptacle the descent stops this much above the grasp height.
+RIM_SHORT = 0.045
+#: Reaching down to the floor (sorting, soda) the descent stops this much above it.
+FLOOR_SHORT = 0.045
+#: A lying can's grasp point is seen this far off its axis (world frame, m).
+LYING_OFFSET = (0.0, 0.05, 0.0)
+#: Reaching down to an object right under the open hand, the descent stops this much higher.
+UNDER_HAND_SHORT = 0.05
+#: Started on the lid's outer side, the base follows the lid's face this far outside it
+#: instead of pushing through it (m).
+LID_FOLLOW = 0.03
+#: "Right under the open hand", as right after it let go: within this distance sideways, and
+#: this far below the grip site (the detector's attention window, recospec/fetch/detector.py:
+#: a drop leaves the hand 6-10 cm over the table, 25-40 cm over the floor). A nominal job starts
+#: from home (16 cm or more above the table's objects) or a drop spot, far from what it picks.
+UNDER_HAND_SIDEWAYS = 0.06
+UNDER_HAND_BELOW = {"table": (0.03, 0.13), "floor": (0.15, 0.45)}
+FINGERS_OPEN = 0.04  # mean finger opening above which the hand counts as open
+
+
+@dataclass(frozen=True)
+class Weakness:
+    """A base weakness: its name (the situation) and what it changes in the job's phases."""
+
+    name: str
+    offset: tuple[float, float, float] = (0.0, 0.0, 0.0)  # grasp-point perception error
+    short: float = 0.0  # the descent stops this much higher
+    never_releases: bool = False
+    lid_follow: float | None = None  # follows the lid's face this far off, does not push
+
+
+IN_WRONG_RECEPTACLE = Weakness("in_wrong_receptacle", short=RIM_SHORT)
+ON_FLOOR = Weakness("on_floor", short=FLOOR_SHORT)
+LYING_CAN = Weakness("lying_can", offset=LYING_OFFSET)
+UNDER_HAND = Weakness("under_hand", short=UNDER_HAND_SHORT)
+HELD_AT_START = Weakness("held_at_start", never_releases=True)
+LID_FROM_OUTSIDE = Weakness("lid_from_outside", lid_follow=LID_FOLLOW)
+
+#: Each failure of the three specs, and the weakness its state meets (docs and tests).
+BY_FAILURE = {
+    "wrong_broccoli_receptacle": IN_WRONG_RECEPTACLE,
+    "wrong_corn_receptacle": IN_WRONG_RECEPTACLE,
+    "wrong_pumpkin_receptacle": IN_WRONG_RECEPTACLE,
+    "dropped_vegetable_on_table": UNDER_HAND,
+    "dropped_vegetable_on_ground": ON_FLOOR,
+    "fallen_can_on_table": LYING_CAN,
+    "dropped_can_on_ground": ON_FLOOR,
+    "can_held_not_released": HELD_AT_START,
+    "dropped_box": UNDER_HAND,
+    "dropped_cable": UNDER_HAND,
+    "object_grasped_not_inserted": HELD_AT_START,
+    "unclosed_lid": LID_FROM_OUTSIDE,
+}
+
+
+def inside(task: TaskDef, receptacle: str, pos) -> bool:
+    """Geometric "in the receptacle" from the scene's layout (the policy's own perception)."""
+    r = task.receptacles[receptacle]
+    dx, dy = pos[0] - r.centre[0], pos[1] - r.centre[1]
+    if r.half is not None:
+        within = abs(dx) < r.half[0] and abs(dy) < r.half[1]
+    else:
+        within = np.hypot(dx, dy) < r.radius
+    return bool(within and r.floor_z - 0.03 < pos[2] < S.rim_z(r) + 0.03)
+
+
+def on_floor(pos) -> bool:
+    return bool(pos[2] < L.TABLE_TOP - 0.05)
+
+
+def held(task: TaskDef, view: ObsView, obj: str) -> bool:
+    """The base's own "it is in my fingers": the object between them, the fingers closed on it
+    (narrower than the opening a reach for it keeps, wider than closed on nothing)."""
+    d = view.pos(obj) - view.grip
+    opening = float(np.mean(view.fingers))
+    widest = S.OPENING.get(task.objects[obj].name, 0.05) - 0.006
+    return bool(np.hypot(d[0], d[1]) < 0.04 and -0.10 < d[2] < 0.04
+                and 0.004 < opening < widest)
+
+
+def under_hand(view: ObsView, obj: str) -> bool:
+    d = view.grip - view.pos(obj)
+    low, high = UNDER_HAND_BELOW["floor" if on_floor(view.pos(obj)) else "table"]
+    return bool(np.hypot(d[0], d[1]) < UNDER_HAND_SIDEWAYS and low < d[2] < high
+                and float(np.mean(view.fingers)) > FINGERS_OPEN)
+
+
+def pick_weakness(task: TaskDef, view: ObsView, obj: str) -> Weakness | None:
+    """The weakness a pick of ``obj`` starting now meets, or None (a nominal pick)."""
+    p = view.pos(obj)
+    if any(inside(task, r, p) for r in task.receptacles if r != task.goals[obj]):
+        return IN_WRONG_RECEPTACLE
+    if on_floor(p) and task.start_z > L.FLOOR_Z:
+        return ON_FLOOR
+    if task.objects[obj].lying is not None and view.axis_up(obj) < 0.5:
+        return LYING_CAN
+    if under_hand(view, obj):
+        return UNDER_HAND
+    return None
+
+
+def lid_weakness(view: ObsView) -> Weakness | None:
+    """Started on the lid's outer side (not, as always in nominal runs, from the toolbox)."""
+    return LID_FROM_OUTSIDE if view.grip[1] > S.LID_OUTER_Y else None
