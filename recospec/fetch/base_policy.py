@@ -16,8 +16,8 @@ bounded residual to correct. :meth:`ScriptedBasePolicy.ideal_action` is the acti
 job would command without its weakness (the oracle residual's reference,
 :mod:`recospec.fetch.oracle`).
 
-Job order: the object held first, then the one with the fewest neighbours in the open fingers'
-way, then the shortest reach plus carry; in the toolbox task the gripper goes round the open
+Job order: the object held first, then one right under the open hand (just let go of), then
+the one with the fewest neighbours in the open fingers' way, then the shortest reach plus carry; in the toolbox task the gripper goes round the open
 lid to reach the floor and, once both objects are in, pushes the lid shut. Moves are soft
 (:mod:`recospec.fetch.controllers`): a residual has room to act. Failure injection (M1):
 :mod:`recospec.fetch.injection`.
@@ -218,8 +218,9 @@ class ScriptedBasePolicy:
             if "lid" not in self._weak:  # judged at the first lid job, kept for the episode
                 self._weak["lid"] = W.lid_weakness(view) if self.weaknesses else None
             weak = self._weak["lid"]
-            follow = weak.lid_follow if weak else None
-            return Job("lid", self._script(S.push_lid(self.safe_z, follow=follow)),
+            offset = weak.lid_offset if weak else None
+            return Job("lid", self._script(S.push_lid(self.safe_z, offset=offset,
+                                                      gentle=weak is not None)),
                        weakness=weak)
         return Job("idle", self._script([S.idle()]))
 
@@ -244,7 +245,8 @@ class ScriptedBasePolicy:
             failure = draw(self.task, self.rates, obj, self._rng)
         lead = self._around_lid()
         pick = S.pick(self.task, obj, self.safe_z, offset=weak.offset if weak else None,
-                      short=weak.short if weak else 0.0)
+                      short=weak.short if weak else 0.0,
+                      opening=S.pick_opening(self.task, view, obj), gentle=weak is not None)
         close = len(lead) + 3  # index of the pick's "close"
         spot = self._spot(view, obj)
         marks: list[tuple[int, Injection]] = []
@@ -275,9 +277,12 @@ class ScriptedBasePolicy:
         return Job("carry", self._script(phases), obj=obj, weakness=weak, holding=(0, end))
 
     def _order(self, view: ObsView, names: list[str]) -> list[str]:
-        """Greedy: next the object with the fewest neighbours in the open fingers' way (they
-        close along y, 10 cm apart), then the shortest reach from here plus carry to its goal."""
-        here, order, rest = view.grip[:2], [], list(names)
+        """An object right under the open hand first (it has just let go of it); then, greedy,
+        the object with the fewest neighbours in the open fingers' way (they close along y,
+        10 cm apart), then the shortest reach from here plus carry to its goal."""
+        under = sorted((n for n in names if W.under_hand(view, n)),
+                       key=lambda n: float(np.linalg.norm(view.pos(n) - view.grip)))
+        here, order, rest = view.grip[:2], list(under), [n for n in names if n not in under]
         while rest:
             def cost(n, here=here, rest=rest):
                 p = view.pos(n)[:2]

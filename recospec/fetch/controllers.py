@@ -9,7 +9,10 @@ commands from overpowering a residual ``a = clip(a_b + beta * scale * a_r)`` (fa
   ``GAIN = 8`` per metre: a residual of 0.25 shifts the base's resting point by 3.1 cm (gain 10
   would give 2.5 cm), which is what corrects each weakness of recospec/fetch/weakness.py, and
   ``MAX_SPEED = 0.8`` leaves a fifth of the action range free even while the base moves at full
-  speed, so the sum is not clipped away.
+  speed, so the sum is not clipped away. Off-nominal (a job with a weakness,
+  recospec/fetch/weakness.py) the base is hesitant near contact: a pick's descent and the lid's
+  push move with ``CONTACT_GAIN = 5``, where a residual of 0.25 holds the arm up to 5 cm from
+  the base's aim.
 - **The gripper is a sign.** Fetch's finger servos target the current opening plus the
   command, so any positive command opens fully and any negative one closes with full force
   (docs/fetch.md). The base commands ``+GRIP_COMMAND`` (open) or ``-GRIP_COMMAND`` (close),
@@ -36,6 +39,9 @@ import numpy as np
 from .observation import ObsView
 
 GAIN = 8.0  # action units per metre of error
+#: The gentler gain of a hesitant base near contact, off-nominal (a pick's descent, the lid's
+#: push, in a job with a weakness): a residual of 0.25 holds the arm up to 5 cm from its aim.
+CONTACT_GAIN = 5.0
 MAX_SPEED = 0.8  # largest |action| per axis the scripted moves command
 GRIP_COMMAND = 0.2  # the base's open (+) / close (-) command magnitude
 OPEN, CLOSE, KEEP = 1.0, -1.0, 0.0  # gripper intents; KEEP holds the last one
@@ -92,6 +98,8 @@ class Phase:
     bias: Target | None = None
     ideal_gripper: float | None = None
     settle: float | None = None
+    #: this phase's move gain instead of the script's (``CONTACT_GAIN`` near contact)
+    gain: float | None = None
 
     def aim(self, view: ObsView, ideal: bool = False) -> np.ndarray:
         target = self.target(view)
@@ -160,7 +168,8 @@ class Script:
         """The action of the current phase (no state changes); ``ideal``: without the phase's
         weakness (its ``bias`` and ``ideal_gripper``), for the oracle residual."""
         phase = self.phase
-        move = move_action(view.grip, phase.aim(view, ideal), self.gain, self.max_speed)
+        gain = self.gain if phase.gain is None else phase.gain
+        move = move_action(view.grip, phase.aim(view, ideal), gain, self.max_speed)
         intent = self.grip_intent
         if ideal and phase.ideal_gripper is not None:
             intent = phase.ideal_gripper

@@ -16,7 +16,9 @@ grasp and distance potentials then show the recovery's progress.
 
 It has the :class:`recospec.policy.BasePolicy` shape (``reset``, ``act`` -> action and latent)
 so that a demo or an evaluation can swap it for the base policy; its latent is empty
-(``latent_dim = 0``): it is a stand-in for the whole corrected policy, not for a VLA.
+(``latent_dim = 0``): it is a stand-in for the whole corrected policy, not for a VLA. With full
+authority it replaces the base until it is :attr:`~ScriptedRecovery.done`; the closed-loop base
+then plans the rest of the task from the state the recovery left (recospec/fetch/ceiling.py).
 """
 
 from __future__ import annotations
@@ -68,6 +70,12 @@ class ScriptedRecovery:
     def phase(self) -> str:
         return "idle" if self.script is None else self.script.phase.name
 
+    @property
+    def done(self) -> bool:
+        """Its plan has run to its end (the object let go in its target, or the lid pushed and
+        the gripper clear): where a controller hands back to the closed-loop base policy."""
+        return self.script is not None and self.script.finished
+
     # ---- plans ------------------------------------------------------------------------------
 
     def _plan(self, view: ObsView) -> list[Phase]:
@@ -88,7 +96,7 @@ class ScriptedRecovery:
         if self.failure not in HELD:
             if self.task.hinges:
                 phases += [S.lift(z, OPEN), *S.round_lid(z, to_outer=False, fingers=OPEN)]
-            phases += S.pick(self.task, obj, z)
+            phases += S.pick(self.task, obj, z, opening=S.pick_opening(self.task, view, obj))
         else:
             phases.append(S.lift(z, CLOSE))
         return [*phases, *S.place(spot, z, obj, max_lower=None), S.hold_forever(None, OPEN)]

@@ -9,10 +9,12 @@ grip site stops at z ~ 0.417, over the floor patches at z ~ 0.019 (fingertips 0.
 
 from __future__ import annotations
 
+import functools
+
 import numpy as np
 
 from . import layout as L
-from .controllers import CLOSE, KEEP, OPEN, SETTLED_SPEED, Phase, fixed
+from .controllers import CLOSE, CONTACT_GAIN, KEEP, OPEN, SETTLED_SPEED, Phase, fixed
 from .observation import ObsView
 from .tasks import Receptacle, TaskDef
 
@@ -51,6 +53,101 @@ def grasp_z(task: TaskDef, view: ObsView, obj: str) -> float:
 
 def rim_z(receptacle: Receptacle) -> float:
     return receptacle.floor_z - L.RECEPTACLE_BASE + receptacle.rim
+
+
+def inside(task: TaskDef, receptacle: str, pos) -> bool:
+    """Geometric "in the receptacle" from the scene's layout (the policies' own perception)."""
+    r = task.receptacles[receptacle]
+    dx, dy = pos[0] - r.centre[0], pos[1] - r.centre[1]
+    if r.half is not None:
+        within = abs(dx) < r.half[0] and abs(dy) < r.half[1]
+    else:
+        within = np.hypot(dx, dy) < r.radius
+    return bool(within and r.floor_z - 0.03 < pos[2] < rim_z(r) + 0.03)
+
+
+FINGER_HALF_THICKNESS = 0.007  # each finger's half thickness along y (its closing axis)
+FINGER_HALF_WIDTH = 0.0135  # each finger's half width along x
+WALL_MARGIN = 0.005
+MIN_OPENING = 0.012
+OPENING_CLEARANCE = 0.012  # each finger this far outside the object's widest point
+FULL_OPENING = 0.05
+
+
+def _sphere_points(n: int = 96) -> np.ndarray:
+    """``n`` points spread evenly over the unit sphere (a Fibonacci lattice)."""
+    k = np.arange(n) + 0.5
+    z = 1.0 - 2.0 * k / n
+    phi = np.pi * (1.0 + 5 ** 0.5) * k
+    r = np.sqrt(1.0 - z * z)
+    return np.stack([r * np.cos(phi), r * np.sin(phi), z], axis=1)
+
+
+_UNIT = _sphere_points()
+_BOX = np.array([[i, j, k] for i in (-1, 0, 1) for j in (-1, 0, 1) for k in (-1, 0, 1)], float)
+
+
+def _quat_matrix(q) -> np.ndarray:
+    w, x, y, z = np.asarray(q, dtype=np.float64) / np.linalg.norm(q)
+    return np.array([[1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)],
+                     [2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)],
+                     [2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)]])
+
+
+def _geom_points(geom) -> np.ndarray:
+    """Points on a collision geom's surface, in its own frame."""
+    size = np.asarray(geom.size, dtype=np.float64)
+    if geom.type == "sphere":
+        return size[0] * _UNIT
+    if geom.type == "ellipsoid":
+        return _UNIT * size[:3]
+    if geom.type == "box":
+        return _BOX * size[:3]
+    ring = _UNIT[:, :2] / np.maximum(np.linalg.norm(_UNIT[:, :2], axis=1, keepdims=True), 1e-9)
+    r, half = size[0], size[1]
+    rings = [np.c_[r * ring, np.full(len(ring), t)] for t in np.linspace(-half, half, 21)]
+    if geom.type == "capsule":
+        rings.append(r * _UNIT + np.c_[np.zeros((len(_UNIT), 2)), half * np.sign(_UNIT[:, 2])])
+    return np.concatenate(rings)
+
+
+@functools.cache
+def _kind_points(kind) -> np.ndarray:
+    """Points on every collision geom of an object kind, in the object's own frame."""
+    parts = [_geom_points(g) @ _quat_matrix(g.quat).T + np.asarray(g.pos)
+             for g in kind.geoms if g.collides]
+    return np.concatenate(parts)
+
+
+def object_half_width(task: TaskDef, view: ObsView, obj: str) -> float:
+    """How far the object reaches along y, to either side of its centre, where the fingers
+    come down (within a finger's width in x of its centre): what an open finger must clear."""
+    world = _kind_points(task.objects[obj]) @ _quat_matrix(view.quat(obj)).T
+    slab = np.abs(world[:, 0]) <= FINGER_HALF_WIDTH + WALL_MARGIN
+    return float(np.abs(world[slab, 1]).max()) if slab.any() else 0.0
+
+
+def pick_opening(task: TaskDef, view: ObsView, obj: str) -> float:
+    """How far each finger opens reaching down to ``obj``: ``OPENING_CLEARANCE`` outside the
+    object's widest point where the fingers come down (as it lies now: a broccoli lying
+    across y is wider there than along x), fully open at most. Inside a receptacle the fingers
+    open no wider than the room between the object and the inner wall along y allows (and
+    never less than just clearing the object), so they reach down beside it instead of
+    landing on the rim."""
+    half = object_half_width(task, view, obj)
+    opening = float(np.clip(half + OPENING_CLEARANCE, MIN_OPENING, FULL_OPENING))
+    p = view.pos(obj)
+    for name, r in task.receptacles.items():
+        if not inside(task, name, p):
+            continue
+        dx, dy = p[0] - r.centre[0], p[1] - r.centre[1]
+        if r.half is not None:
+            room = r.half[1] - abs(dy)
+        else:
+            room = float(np.sqrt(max(r.radius ** 2 - dx ** 2, 0.0))) - abs(dy)
+        fit = room - FINGER_HALF_THICKNESS - WALL_MARGIN
+        return min(opening, max(fit, half + 0.004))
+    return opening
 
 
 def drop_point(receptacle: Receptacle, slot: int = 0, slots: int = 1,
@@ -123,13 +220,16 @@ def _over(target, tol: float):
     return lambda v: bool(np.linalg.norm(target(v)[:2] - v.grip[:2]) < tol)
 
 
-def pick(task: TaskDef, obj: str, safe_z: float, offset=None, short: float = 0.0) -> list[Phase]:
+def pick(task: TaskDef, obj: str, safe_z: float, offset=None, short: float = 0.0,
+         opening: float | None = None, gentle: bool = False) -> list[Phase]:
     """Up, across above ``obj``, down, close, up again: the object in the fingers.
 
     ``offset`` (x, y, z; metres) is a perception error of the grasp point, aimed at in the
     approach and the descent; ``short`` a descent that stops that much higher than the grasp
     height (recospec/fetch/weakness.py). Both are the phases' ``bias``: the true grasp point
-    stays their ``target``.
+    stays their ``target``. ``opening``: each finger's opening on the way down (default: the
+    object kind's, see :data:`OPENING`; :func:`pick_opening` fits it into a receptacle).
+    ``gentle``: the descent moves with ``CONTACT_GAIN`` (a hesitant base, off-nominal).
     """
 
     def above(view: ObsView) -> np.ndarray:
@@ -153,13 +253,14 @@ def pick(task: TaskDef, obj: str, safe_z: float, offset=None, short: float = 0.0
         return bool(np.linalg.norm(aim - view.grip) < 0.005
                     and np.linalg.norm(view.grip_vel) < SETTLED_SPEED)
 
-    opening = OPENING.get(task.objects[obj].name)
+    if opening is None:
+        opening = OPENING.get(task.objects[obj].name)
     return [
         Phase("lift", _Anchor(safe_z), OPEN, max_steps=20, until=high_or_over),
         Phase("approach", above, OPEN, max_steps=40, obj=obj, opening=opening,
               until=_over(lambda v: above(v) + xy, 0.025), bias=approach_bias, settle=SETTLE),
         Phase("descend", at, OPEN, max_steps=35, obj=obj, opening=opening, until=reached,
-              bias=descend_bias, settle=SETTLE),
+              bias=descend_bias, settle=SETTLE, gain=CONTACT_GAIN if gentle else None),
         Phase("close", _Anchor(0.0), CLOSE, min_steps=CLOSE_STEPS, max_steps=CLOSE_STEPS,
               until=lambda v: True, obj=obj),
         Phase("lift", _Anchor(safe_z), CLOSE, max_steps=25, obj=obj,
@@ -275,15 +376,19 @@ def round_lid(safe_z: float, to_outer: bool, fingers: float = KEEP) -> list[Phas
             Phase(name, second, fingers, max_steps=25, until=_over(second, 0.03))]
 
 
-def push_lid(safe_z: float, hinge: str = "toolbox_lid", follow: float | None = None) -> list[Phase]:
+def push_lid(safe_z: float, hinge: str = "toolbox_lid", offset=None,
+             gentle: bool = False) -> list[Phase]:
     """Fingers closed, round the open lid to its outer face, then push it down to closed.
 
     The push target leads the lid by 0.4 rad along its arc, 1.5 cm inside its face, as the
     physics test that closed it from 0.6-1.6 rad does (tests/fetch/test_physics.py).
-    ``follow``: a base too soft to shut it (recospec/fetch/weakness.py): its push aims at the
-    lid's face as it is now, ``follow`` metres outside it, instead of ahead of it and inside;
-    the difference is the push phase's ``bias``.
+    ``offset`` (x, y, z): a base that sees the lid there, off where it is: the bias of the
+    approach to the lid and of the push (recospec/fetch/weakness.py); ``gentle``: the last
+    approach and the push move with ``CONTACT_GAIN``.
     """
+    gain = CONTACT_GAIN if gentle else None
+    shift = None if offset is None else np.asarray(offset, dtype=np.float64)
+    bias = None if shift is None or not shift.any() else (lambda v: shift.copy())
     def start(view: ObsView) -> np.ndarray:
         return lid_point(view.angle(hinge), 0.14, 0.08)
 
@@ -293,17 +398,14 @@ def push_lid(safe_z: float, hinge: str = "toolbox_lid", follow: float | None = N
     def closed(view: ObsView) -> bool:
         return view.angle(hinge) < 0.03
 
-    def soft(view: ObsView) -> np.ndarray:
-        return lid_point(view.angle(hinge), 0.14, follow) - push(view)
-
-    bias = None if follow is None else soft
-
     return [
         lift(safe_z, CLOSE),
         *round_lid(safe_z, to_outer=True, fingers=CLOSE),
         Phase("lid_approach", lambda v: np.r_[start(v)[:2], safe_z], CLOSE, tol=0.03,
-              max_steps=30, obj=hinge),
-        Phase("lid_approach", start, CLOSE, tol=0.02, max_steps=30, obj=hinge),
-        Phase("lid_push", push, CLOSE, max_steps=80, until=closed, obj=hinge, bias=bias),
+              max_steps=30, obj=hinge, bias=bias, settle=SETTLE),
+        Phase("lid_approach", start, CLOSE, tol=0.02, max_steps=30, obj=hinge, bias=bias,
+              settle=SETTLE, gain=gain),
+        Phase("lid_push", push, CLOSE, max_steps=80, until=closed, obj=hinge, bias=bias,
+              gain=gain),
         lift(safe_z, OPEN, name="retreat"),
     ]

@@ -48,19 +48,24 @@ import numpy as np
 from . import layout as L
 from . import skills as S
 from .observation import ObsView
+from .skills import inside
 from .tasks import TaskDef
+
+__all__ = ["BY_FAILURE", "Weakness", "held", "inside", "lid_weakness", "on_floor",
+           "pick_weakness", "under_hand"]
 
 #: Reaching into a receptacle the descent stops this much above the grasp height.
 RIM_SHORT = 0.045
 #: Reaching down to the floor (sorting, soda) the descent stops this much above it.
-FLOOR_SHORT = 0.045
+FLOOR_SHORT = 0.055
 #: A lying can's grasp point is seen this far off its axis (world frame, m).
-LYING_OFFSET = (0.0, 0.05, 0.0)
+LYING_OFFSET = (0.0, 0.06, 0.0)
 #: Reaching down to an object right under the open hand, the descent stops this much higher.
 UNDER_HAND_SHORT = 0.05
-#: Started on the lid's outer side, the base follows the lid's face this far outside it
-#: instead of pushing through it (m).
-LID_FOLLOW = 0.03
+#: Started on the lid's outer side, the base sees the lid this far along its hinge (+x, m):
+#: it pushes beyond the lid's far end (x 1.41; the push point is the lid's middle, x 1.30),
+#: where neither its fingers (2.7 cm wide) nor its palm touch the lid.
+LID_OFFSET = (0.16, 0.0, 0.0)
 #: "Right under the open hand", as right after it let go: within this distance sideways, and
 #: this far below the grip site (the detector's attention window, recospec/fetch/detector.py:
 #: a drop leaves the hand 6-10 cm over the table, 25-40 cm over the floor). A nominal job starts
@@ -78,7 +83,7 @@ class Weakness:
     offset: tuple[float, float, float] = (0.0, 0.0, 0.0)  # grasp-point perception error
     short: float = 0.0  # the descent stops this much higher
     never_releases: bool = False
-    lid_follow: float | None = None  # follows the lid's face this far off, does not push
+    lid_offset: tuple[float, float, float] = (0.0, 0.0, 0.0)  # where it sees the lid
 
 
 IN_WRONG_RECEPTACLE = Weakness("in_wrong_receptacle", short=RIM_SHORT)
@@ -86,7 +91,7 @@ ON_FLOOR = Weakness("on_floor", short=FLOOR_SHORT)
 LYING_CAN = Weakness("lying_can", offset=LYING_OFFSET)
 UNDER_HAND = Weakness("under_hand", short=UNDER_HAND_SHORT)
 HELD_AT_START = Weakness("held_at_start", never_releases=True)
-LID_FROM_OUTSIDE = Weakness("lid_from_outside", lid_follow=LID_FOLLOW)
+LID_FROM_OUTSIDE = Weakness("lid_from_outside", lid_offset=LID_OFFSET)
 
 #: Each failure of the three specs, and the weakness its state meets (docs and tests).
 BY_FAILURE = {
@@ -105,29 +110,19 @@ BY_FAILURE = {
 }
 
 
-def inside(task: TaskDef, receptacle: str, pos) -> bool:
-    """Geometric "in the receptacle" from the scene's layout (the policy's own perception)."""
-    r = task.receptacles[receptacle]
-    dx, dy = pos[0] - r.centre[0], pos[1] - r.centre[1]
-    if r.half is not None:
-        within = abs(dx) < r.half[0] and abs(dy) < r.half[1]
-    else:
-        within = np.hypot(dx, dy) < r.radius
-    return bool(within and r.floor_z - 0.03 < pos[2] < S.rim_z(r) + 0.03)
-
-
 def on_floor(pos) -> bool:
     return bool(pos[2] < L.TABLE_TOP - 0.05)
 
 
 def held(task: TaskDef, view: ObsView, obj: str) -> bool:
-    """The base's own "it is in my fingers": the object between them, the fingers closed on it
-    (narrower than the opening a reach for it keeps, wider than closed on nothing)."""
+    """The base's own "it is in my fingers": the object between them and the fingers closed on
+    it (no wider than the object there, wider than closed on nothing; a reach for it keeps them
+    at least 4 mm wider, recospec/fetch/skills.py ``pick_opening``)."""
     d = view.pos(obj) - view.grip
+    if not (np.hypot(d[0], d[1]) < 0.04 and -0.10 < d[2] < 0.04):
+        return False
     opening = float(np.mean(view.fingers))
-    widest = S.OPENING.get(task.objects[obj].name, 0.05) - 0.006
-    return bool(np.hypot(d[0], d[1]) < 0.04 and -0.10 < d[2] < 0.04
-                and 0.004 < opening < widest)
+    return bool(0.004 < opening < S.object_half_width(task, view, obj) + 0.003)
 
 
 def under_hand(view: ObsView, obj: str) -> bool:
