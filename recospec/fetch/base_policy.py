@@ -247,7 +247,7 @@ class ScriptedBasePolicy:
         pick = S.pick(self.task, obj, self.safe_z, offset=weak.offset if weak else None,
                       short=weak.short if weak else 0.0,
                       opening=S.pick_opening(self.task, view, obj), gentle=weak is not None)
-        close = len(lead) + 3  # index of the pick's "close"
+        close = len(lead) + 4  # index of the pick's "close"
         spot = self._spot(view, obj)
         marks: list[tuple[int, Injection]] = []
         if failure is None:

@@ -66,9 +66,11 @@ def inside(task: TaskDef, receptacle: str, pos) -> bool:
     return bool(within and r.floor_z - 0.03 < pos[2] < rim_z(r) + 0.03)
 
 
-FINGER_HALF_THICKNESS = 0.007  # each finger's half thickness along y (its closing axis)
+#: Each finger's thickness along y (its closing axis): its outer face is this far beyond the
+#: opening the finger joint reads (which is where its inner face is).
+FINGER_THICKNESS = 0.014
 FINGER_HALF_WIDTH = 0.0135  # each finger's half width along x
-WALL_MARGIN = 0.005
+WALL_MARGIN = 0.006  # and the walls are polygons (16 boxes) inside their circle
 MIN_OPENING = 0.012
 OPENING_CLEARANCE = 0.012  # each finger this far outside the object's widest point
 FULL_OPENING = 0.05
@@ -143,10 +145,11 @@ def pick_opening(task: TaskDef, view: ObsView, obj: str) -> float:
         dx, dy = p[0] - r.centre[0], p[1] - r.centre[1]
         if r.half is not None:
             room = r.half[1] - abs(dy)
-        else:
-            room = float(np.sqrt(max(r.radius ** 2 - dx ** 2, 0.0))) - abs(dy)
-        fit = room - FINGER_HALF_THICKNESS - WALL_MARGIN
-        return min(opening, max(fit, half + 0.004))
+        else:  # the wall's chord where a finger's far corner comes down
+            edge = abs(dx) + FINGER_HALF_WIDTH
+            room = float(np.sqrt(max(r.radius ** 2 - edge ** 2, 0.0))) - abs(dy)
+        fit = room - FINGER_THICKNESS - WALL_MARGIN
+        return min(opening, max(fit, half + 0.003))
     return opening
 
 
@@ -259,6 +262,9 @@ def pick(task: TaskDef, obj: str, safe_z: float, offset=None, short: float = 0.0
         Phase("lift", _Anchor(safe_z), OPEN, max_steps=20, until=high_or_over),
         Phase("approach", above, OPEN, max_steps=40, obj=obj, opening=opening,
               until=_over(lambda v: above(v) + xy, 0.025), bias=approach_bias, settle=SETTLE),
+        # the fingers set before going down (from a hover they start fully open)
+        Phase("approach", _Anchor(0.0), OPEN, max_steps=8, obj=obj, opening=opening,
+              until=lambda v: opening is None or float(np.mean(v.fingers)) < opening + 0.003),
         Phase("descend", at, OPEN, max_steps=35, obj=obj, opening=opening, until=reached,
               bias=descend_bias, settle=SETTLE, gain=CONTACT_GAIN if gentle else None),
         Phase("close", _Anchor(0.0), CLOSE, min_steps=CLOSE_STEPS, max_steps=CLOSE_STEPS,

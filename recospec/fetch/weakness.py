@@ -117,12 +117,12 @@ def on_floor(pos) -> bool:
 def held(task: TaskDef, view: ObsView, obj: str) -> bool:
     """The base's own "it is in my fingers": the object between them and the fingers closed on
     it (no wider than the object there, wider than closed on nothing; a reach for it keeps them
-    at least 4 mm wider, recospec/fetch/skills.py ``pick_opening``)."""
+    at least 3 mm wider, recospec/fetch/skills.py ``pick_opening``)."""
     d = view.pos(obj) - view.grip
     if not (np.hypot(d[0], d[1]) < 0.04 and -0.10 < d[2] < 0.04):
         return False
     opening = float(np.mean(view.fingers))
-    return bool(0.004 < opening < S.object_half_width(task, view, obj) + 0.003)
+    return bool(0.004 < opening < S.object_half_width(task, view, obj) + 0.002)
 
 
 def under_hand(view: ObsView, obj: str) -> bool:
