@@ -1,133 +1,132 @@
-"""How much recovery a residual of bounded authority can buy at all: the ceiling of a setup.
+"""The ceiling of a bounded residual, per failure: the table of docs/results/ceiling.md.
 
-A trained residual can do no better than the best residual, so before reading a training
-result it helps to know what the best one achieves. This script runs, from the same failure
-states ``recospec evaluate`` uses (env seed ``seed0 + i``), three controllers with no learning
-in them, each behind the same deployment rule as the evaluation (the exact simulator-state
-detector asked every ``--interval`` steps, ``recospec.train.dispatcher.Dispatcher``; beta = 1
-while it reports the failure with enough confidence, else the base acts alone):
+A trained residual can do no better than the best residual, so before reading a training result
+it helps to know what the best one achieves. For every failure of the three Fetch tasks this
+runs, from the same failure states (env seeds ``seed0 .. seed0 + trials - 1``, as ``recospec
+evaluate`` draws them), the controllers of :mod:`recospec.train.ceiling` (no learning in any):
 
-- ``base``: the frozen scripted base alone (M1; beta is always 0);
-- ``oracle residual``: the residual that steers towards the hand-written recovery
-  (``recospec.fetch.recovery.ScriptedRecovery``) as hard as Eq. 1 allows,
-  ``a_r = clip((a_recovery - a_b) / scale, -1, 1)``, composed exactly as in training
-  (``recospec.train.residual.compose_action``);
-- ``recovery alone``: the hand-written recovery in place of the base while beta = 1
-  (unbounded authority).
+- ``base``: the closed-loop base alone (M1 from the failure state);
+- ``oracle``: the base plus the oracle residual (:mod:`recospec.fetch.oracle`) composed by Eq. 1
+  at the trainer's scales, beta = 1 throughout as in training;
+- ``recovery``: the hand-written recovery with full authority, then the base;
+- ``oracle_dispatched`` (not run by default): the oracle behind ``recospec evaluate``'s
+  deployment rule (the exact detector asked every ``--interval`` steps).
 
-Run: ``python examples/residual_ceiling.py [--task soda_can_disposal] [--failure F ...]
-[--trials 10] [--horizon 300] [--xyz-scale 0.25] [--gripper-scale 0.5]``. It prints a
-Markdown table of success rate and mean Q-score per failure and controller.
+A trial succeeds when the task's success predicate holds within the horizon (default: the task's
+recovery horizon, ``recospec.fetch.registration.RECOVERY_HORIZON``); the table also gives how
+often the failure itself was repaired, and whether each row meets issue 12's targets (base alone
+<= 0.40, oracle >= 0.80, full recovery >= 0.90).
+
+Run: ``python examples/residual_ceiling.py [--task T ...] [--failure F ...] [--trials 40]
+[--seed0 20000] [--horizon N] [--controllers base oracle recovery] [--out FILE]``.
 """
 
 from __future__ import annotations
 
 import argparse
+import sys
+import time
+from pathlib import Path
 
-import numpy as np
+from recospec.fetch.failures import FAILURES
+from recospec.fetch.registration import RECOVERY_HORIZON
+from recospec.fetch.weakness import BY_FAILURE
+from recospec.train.ceiling import CONTROLLERS, CeilingTrials
 
-from recospec.detect import DetectorInput
-from recospec.fetch.detector import SimStateDetector
-from recospec.fetch.recovery import ScriptedRecovery
-from recospec.metrics import TaskMetrics
-from recospec.train.descriptors import compile_reward
-from recospec.train.dispatcher import Dispatcher
-from recospec.train.evaluation import failure_reset
-from recospec.train.residual import ResidualScales, compose_action
-from recospec.train.trainer import load_task_spec, make_task_env, scripted_base
-
-CONTROLLERS = ("base", "oracle residual", "recovery alone")
-
-
-class _Switch:
-    """What the dispatcher switches on: it only has to exist in the trained set."""
-
-    def act(self, latent):  # pragma: no cover - the loop below composes the action itself
-        raise NotImplementedError
+DEFAULT_CONTROLLERS = ("base", "oracle", "recovery")
+TITLES = {"base": "base alone", "oracle": "oracle residual", "recovery": "full recovery",
+          "oracle_dispatched": "oracle, dispatched"}
+TARGETS = {"base": (None, 0.40), "oracle": (0.80, None), "recovery": (0.90, None)}
 
 
-def run_trial(env, spec, task: str, failure: str, controller: str, env_seed: int,
-              horizon: int, scales: np.ndarray, metrics: TaskMetrics, interval: int,
-              threshold: float) -> tuple[bool, float, int]:
-    obs, info, env_seed = failure_reset(env, failure, env_seed)
-    decl = spec.tasks[task]
-    reward = compile_reward(spec, task, failure, "M4")
-    reward.reset(env.unwrapped.task_state())  # settles the roles the recovery needs
-    base = scripted_base(env.unwrapped)
-    base.reset(seed=env_seed, info=info)
-    recovery = ScriptedRecovery(task, failure, reward.bindings[0])
-    detector = SimStateDetector(task, confusion=False, seed=env_seed)
-    dispatcher = Dispatcher(decl, {failure: _Switch()}, threshold, interval)
-    low, high = env.action_space.low.astype(np.float64), env.action_space.high.astype(np.float64)
-
-    def ask():
-        return detector.detect(DetectorInput(task, decl.instruction or "",
-                                             state=env.unwrapped.task_state(), info=info))
-
-    active = 0
-    for t in range(horizon):
-        a_b = np.asarray(base.act(obs)[0], dtype=np.float64)
-        a_rec = np.asarray(recovery.act(obs)[0], dtype=np.float64)  # keeps its plan in step
-        beta = dispatcher.step(t, ask).beta if controller != "base" else 0
-        if not beta:
-            action = a_b
-        elif controller == "recovery alone":
-            action = np.clip(a_rec, low, high)
-        else:
-            a_r = np.clip((a_rec - a_b) / np.maximum(scales, 1e-9), -1.0, 1.0)
-            action = compose_action(a_b, a_r, 1, scales, low, high)
-        active += beta
-        obs, _, terminated, _, _ = env.step(action.astype(np.float32))
-        if metrics.success(env.unwrapped.task_state()) or terminated:
-            break
-    state = env.unwrapped.task_state()
-    return bool(metrics.success(state)), float(metrics.qscore(state)), active
-
-
-def ceiling(task: str, failures: list[str], trials: int, horizon: int, xyz: float,
-            gripper: float, seed0: int = 10_000, interval: int = 10) -> list[dict]:
-    spec = load_task_spec(task)
-    threshold = float(spec.tasks[task].min_confidence or 0.5)
-    metrics = TaskMetrics(spec, task)
-    env = make_task_env(task, horizon)
-    scales = ResidualScales.for_space(env.action_space, xyz, gripper).array()
+def ceiling(task: str, failures: list[str], trials: int, horizon: int | None = None, *,
+            controllers=DEFAULT_CONTROLLERS, xyz: float = 0.25, gripper: float = 0.5,
+            seed0: int = 20_000, interval: int = 10, progress=None) -> list[dict]:
+    """One row per failure: for each controller its success rate, repair rate and Q-score."""
+    horizon = horizon or RECOVERY_HORIZON[task]
+    runner = CeilingTrials(task, horizon, xyz_scale=xyz, gripper_scale=gripper,
+                           interval=interval)
     rows = []
-    for failure in failures:
-        for controller in CONTROLLERS:
-            results = [run_trial(env, spec, task, failure, controller, seed0 + i, horizon,
-                                 scales, metrics, interval, threshold) for i in range(trials)]
-            rows.append({"failure": failure, "controller": controller, "trials": trials,
-                         "success": sum(r[0] for r in results) / trials,
-                         "qscore": sum(r[1] for r in results) / trials,
-                         "active": sum(r[2] for r in results) / trials})
-    env.close()
+    try:
+        for failure in failures:
+            row = {"task": task, "failure": failure, "weakness": BY_FAILURE[failure].name,
+                   "horizon": horizon, "trials": trials}
+            for controller in controllers:
+                start = time.perf_counter()
+                out = [runner.run(failure, controller, seed0 + i) for i in range(trials)]
+                row[controller] = {"success": sum(o.success for o in out) / trials,
+                                   "fixed": sum(o.fixed for o in out) / trials,
+                                   "qscore": sum(o.qscore for o in out) / trials,
+                                   "substituted": sum(o.seed != seed0 + i
+                                                      for i, o in enumerate(out))}
+                if progress is not None:
+                    progress(f"{task} {failure} {controller}: {row[controller]['success']:.2f} "
+                             f"({time.perf_counter() - start:.0f} s)")
+            rows.append(row)
+    finally:
+        runner.close()
     return rows
 
 
-def markdown(rows: list[dict]) -> str:
-    lines = ["| Failure | Controller | Trials | Success rate | Q-score | steps with beta = 1 |",
-             "| --- | --- | --- | --- | --- | --- |"]
-    lines += [f"| {r['failure']} | {r['controller']} | {r['trials']} | {r['success']:.2f} | "
-              f"{r['qscore']:.2f} | {r['active']:.0f} |" for r in rows]
+def verdict(row: dict) -> str:
+    """Whether the row meets the targets, naming each one it misses."""
+    missed = []
+    for controller, (low, high) in TARGETS.items():
+        if controller not in row:
+            continue
+        value = row[controller]["success"]
+        if low is not None and value < low:
+            missed.append(f"{TITLES[controller]} {value:.2f} < {low:.2f}")
+        if high is not None and value > high:
+            missed.append(f"{TITLES[controller]} {value:.2f} > {high:.2f}")
+    return "yes" if not missed else "no: " + "; ".join(missed)
+
+
+def markdown(rows: list[dict], controllers=DEFAULT_CONTROLLERS) -> str:
+    head = ["task", "failure", "weakness met", "horizon", "scenes",
+            *(TITLES[c] for c in controllers), "targets met"]
+    lines = ["| " + " | ".join(head) + " |", "|" + " --- |" * len(head)]
+    for r in rows:
+        cells = [r["task"], r["failure"], r["weakness"], str(r["horizon"]), str(r["trials"])]
+        cells += [f"{r[c]['success']:.2f} ({r[c]['fixed']:.2f})" for c in controllers]
+        lines.append("| " + " | ".join([*cells, verdict(r)]) + " |")
     return "\n".join(lines) + "\n"
 
 
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--task", default="soda_can_disposal")
-    parser.add_argument("--failure", nargs="+",
-                        default=["fallen_can_on_table", "can_held_not_released"])
-    parser.add_argument("--trials", type=int, default=10)
-    parser.add_argument("--horizon", type=int, default=300)
+    parser.add_argument("--task", nargs="+", default=list(FAILURES), choices=list(FAILURES))
+    parser.add_argument("--failure", nargs="+", default=None,
+                        help="failures to run (default: every failure of each task)")
+    parser.add_argument("--trials", type=int, default=40)
+    parser.add_argument("--seed0", type=int, default=20_000)
+    parser.add_argument("--horizon", type=int, default=None,
+                        help="env steps per trial (default: the task's recovery horizon)")
+    parser.add_argument("--controllers", nargs="+", default=list(DEFAULT_CONTROLLERS),
+                        choices=list(CONTROLLERS))
     parser.add_argument("--xyz-scale", type=float, default=0.25)
     parser.add_argument("--gripper-scale", type=float, default=0.5)
     parser.add_argument("--interval", type=int, default=10)
+    parser.add_argument("--out", default=None, help="also write the table to this file")
     args = parser.parse_args(argv)
-    rows = ceiling(args.task, args.failure, args.trials, args.horizon, args.xyz_scale,
-                   args.gripper_scale, interval=args.interval)
-    print(f"{args.task}: residual scales xyz {args.xyz_scale}, gripper {args.gripper_scale}; "
-          f"{args.trials} trials per failure and controller, horizon {args.horizon}\n")
-    print(markdown(rows), end="")
+    if args.trials < 1:
+        parser.error(f"expected --trials >= 1, found {args.trials}")
+    unknown = [f for f in args.failure or [] if not any(f in FAILURES[t] for t in args.task)]
+    if unknown:
+        parser.error(f"expected failures of {', '.join(args.task)}, found {unknown}")
+    rows = []
+    for task in args.task:
+        failures = [f for f in FAILURES[task] if args.failure is None or f in args.failure]
+        if failures:
+            rows += ceiling(task, failures, args.trials, args.horizon,
+                            controllers=args.controllers, xyz=args.xyz_scale,
+                            gripper=args.gripper_scale, seed0=args.seed0,
+                            interval=args.interval,
+                            progress=lambda line: print(line, file=sys.stderr, flush=True))
+    table = markdown(rows, args.controllers)
+    print(table, end="")
+    if args.out:
+        Path(args.out).write_text(table)
     return 0
 
 

@@ -26,7 +26,8 @@ def register(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--library", default="library", metavar="DIR")
     parser.add_argument("--out", default="results", metavar="DIR")
     parser.add_argument("--name", default=None, help="output file stem (default: the task)")
-    parser.add_argument("--horizon", type=int, default=300, help="env steps per trial")
+    parser.add_argument("--horizon", type=int, default=None,
+                        help="env steps per trial (default: the task's recovery horizon)")
     parser.add_argument("--interval", type=int, default=10,
                         help="monitoring interval: env steps between detector queries")
     parser.add_argument("--threshold", type=float, default=None,
@@ -41,6 +42,10 @@ def register(parser: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    from recospec.train.config import recovery_horizon
+
+    if args.horizon is None:
+        args.horizon = recovery_horizon(args.task, 300)
     problems = [why for bad, why in (
         (args.trials < 1, f"expected --trials >= 1, found {args.trials}"),
         (args.horizon < 1, f"expected --horizon >= 1, found {args.horizon}"),

@@ -29,7 +29,8 @@ def register(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--library", default="library", metavar="DIR", help="policy library")
     parser.add_argument("--resume", action="store_true",
                         help="continue unfinished runs from their last checkpoint")
-    parser.add_argument("--episode-steps", type=int, default=100, help="steps per episode")
+    parser.add_argument("--episode-steps", type=int, default=None,
+                        help="steps per episode (default: the task's recovery horizon)")
     parser.add_argument("--checkpoint-every", type=int, default=20_000, metavar="STEPS")
     parser.add_argument("--log-every", type=int, default=0, metavar="STEPS",
                         help="plain progress lines when not on a terminal (default: per checkpoint)")

@@ -184,7 +184,9 @@ class ScriptedBasePolicy:
         if index < job.before_goal and self._in_goal(view, job.obj):
             return False
         start, end = job.holding
-        return not (start <= index < end and not W.held(self.task, view, job.obj))
+        if not start <= index < end:
+            return True
+        return W.held(self.task, view, job.obj, closing=job.script.grip_intent == CLOSE)
 
     def _todo(self, view: ObsView) -> list[str]:
         return [o for o in self.task.objects if not self._in_goal(view, o)]

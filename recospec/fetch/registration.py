@@ -21,6 +21,14 @@ _ENTRY_POINTS = {
 #: overrides them.
 MAX_EPISODE_STEPS = {"sorting_vegetables": 600, "soda_can_disposal": 300,
                      "toolbox_organization": 400}
+#: Env steps a recovery episode or trial gets from a failure state: the default of ``recospec
+#: train --episode-steps`` and ``recospec evaluate --horizon`` for these tasks. Success is the
+#: whole task's, so the horizon covers repairing the failure and the base finishing the other
+#: objects: the longest oracle success seen was 578 steps (sorting), 295 (soda; the
+#: hand-written recovery 310) and 328 (toolbox; the recovery 334), over 16 scenes per failure
+#: (docs/results/ceiling.md).
+RECOVERY_HORIZON = {"sorting_vegetables": 600, "soda_can_disposal": 350,
+                    "toolbox_organization": 400}
 
 
 def register_envs() -> list[str]:

@@ -130,14 +130,15 @@ def object_half_width(task: TaskDef, view: ObsView, obj: str) -> float:
 
 
 def pick_opening(task: TaskDef, view: ObsView, obj: str) -> float:
-    """How far each finger opens reaching down to ``obj``: ``OPENING_CLEARANCE`` outside the
-    object's widest point where the fingers come down (as it lies now: a broccoli lying
-    across y is wider there than along x), fully open at most. Inside a receptacle the fingers
-    open no wider than the room between the object and the inner wall along y allows (and
-    never less than just clearing the object), so they reach down beside it instead of
-    landing on the rim."""
+    """How far each finger opens reaching down to ``obj``: its kind's :data:`OPENING` (fully
+    open when none), wider where the object as it lies now reaches further along y where the
+    fingers come down (a broccoli lying across y), fully open at most. Inside a receptacle
+    the fingers open no wider than the room between the object and the inner wall along y
+    allows (and never less than just clearing the object), so they reach down beside it
+    instead of landing on the rim."""
     half = object_half_width(task, view, obj)
-    opening = float(np.clip(half + OPENING_CLEARANCE, MIN_OPENING, FULL_OPENING))
+    kind = OPENING.get(task.objects[obj].name, FULL_OPENING)
+    opening = float(np.clip(max(kind, half + OPENING_CLEARANCE), MIN_OPENING, FULL_OPENING))
     p = view.pos(obj)
     for name, r in task.receptacles.items():
         if not inside(task, name, p):

@@ -114,14 +114,17 @@ def on_floor(pos) -> bool:
     return bool(pos[2] < L.TABLE_TOP - 0.05)
 
 
-def held(task: TaskDef, view: ObsView, obj: str) -> bool:
-    """The base's own "it is in my fingers": the object between them and the fingers closed on
-    it (no wider than the object there, wider than closed on nothing; a reach for it keeps them
-    at least 3 mm wider, recospec/fetch/skills.py ``pick_opening``)."""
+def held(task: TaskDef, view: ObsView, obj: str, closing: bool = False) -> bool:
+    """The base's own "it is in my fingers": the object between them and the fingers on it,
+    not closed on nothing. ``closing``: the base itself is closing its fingers (it grasped it);
+    otherwise they must also be no wider than the object there, since a reach for it keeps
+    them at least 3 mm wider (recospec/fetch/skills.py ``pick_opening``)."""
     d = view.pos(obj) - view.grip
     if not (np.hypot(d[0], d[1]) < 0.04 and -0.10 < d[2] < 0.04):
         return False
     opening = float(np.mean(view.fingers))
+    if closing:
+        return opening > 0.004
     return bool(0.004 < opening < S.object_half_width(task, view, obj) + 0.002)
 
 

@@ -20,6 +20,15 @@ from .residual import GRIPPER_SCALE
 
 ALGOS = ("ppo", "sac")
 
+
+def recovery_horizon(task: str, fallback: int) -> int:
+    """Env steps per recovery episode or trial for ``task``: its recovery horizon when it is a
+    Fetch task (``recospec.fetch.registration.RECOVERY_HORIZON``: long enough for the oracle
+    residual to repair the failure and the base to finish the task), else ``fallback``."""
+    from ..fetch.registration import RECOVERY_HORIZON
+
+    return int(RECOVERY_HORIZON.get(task, fallback))
+
 PRESETS: dict[str, dict[str, dict[str, Any]]] = {
     "paper": {
         "ppo": {"n_envs": 1, "n_steps": 100, "batch_size": 100, "n_epochs": 10, "gamma": 0.99,
@@ -66,7 +75,7 @@ class TrainConfig:
     library: str = "library"
     preset: str = "cpu"
     algo: str = "ppo"
-    episode_steps: int = 100
+    episode_steps: int | None = None  # None: the task's recovery horizon (100 for other tasks)
     checkpoint_every: int = 20_000
     resume: bool = False
     specs: tuple[str, ...] = ()
@@ -78,6 +87,8 @@ class TrainConfig:
     log_every: int = 0  # env steps between plain log lines (0: at every checkpoint)
 
     def __post_init__(self):
+        if self.episode_steps is None:
+            object.__setattr__(self, "episode_steps", recovery_horizon(self.task, 100))
         problems = []
         if self.variant not in VARIANTS:
             problems.append(f"expected a variant in {', '.join(VARIANTS)}, found {self.variant!r}")

@@ -1,5 +1,6 @@
 """The scripted base policies: the BasePolicy protocol, a soft action, nominal success, failure
-injection that produces the catalog's failures, and no self-recovery from a failure state."""
+injection that produces the catalog's failures, and no self-recovery from a failure state (its
+weaknesses: tests/fetch/test_weakness.py)."""
 
 from __future__ import annotations
 
@@ -97,21 +98,25 @@ INJECTED = [(task, f) for task in TASKS for f in FAILURES[task]]
 
 @pytest.mark.parametrize(("task", "failure"), INJECTED)
 def test_injection_produces_that_failure_state(envs, task, failure):
+    """The injected failure shows in the state (to the detector judging every object) within
+    30 steps of happening; a closed-loop base may then go back for the object (and meet its
+    weakness there), so the state is judged on each of those steps."""
     env = envs[task]
     policy = ScriptedBasePolicy(task, rates={failure: 1.0})
-    after: list[int] = []
+    judge = SimStateDetector(task, scope="all")
+    seen: list[bool] = []
 
-    def settled(p, info):
+    def shown(p, info):
         if p.occurred():
-            after.append(1)
-        return len(after) > 30
+            obj = p.occurred()[0].obj
+            seen.append(any(f.failure == failure and (obj is None or f.obj == obj)
+                            for f in judge.findings(env.task_state())))
+        return any(seen) or len(seen) > 30
 
-    _rollout(env, policy, 400, seed=0, until=settled)
+    _rollout(env, policy, 400, seed=0, until=shown)
     happened = policy.occurred()
     assert happened and happened[0].failure == failure
-    findings = SimStateDetector(task, scope="all").findings(env.task_state())
-    obj = happened[0].obj
-    assert any(f.failure == failure and (obj is None or f.obj == obj) for f in findings)
+    assert any(seen)
 
 
 def test_default_injection_rates_make_failures_happen(envs):
@@ -133,7 +138,8 @@ def _still_failed(env, failure: str, info: dict) -> bool:
 
 
 @pytest.mark.parametrize(("task", "failure"), INJECTED)
-def test_from_a_failure_state_it_carries_on_without_recovering(envs, task, failure):
+def test_from_a_failure_state_it_goes_on_but_its_weakness_keeps_it_from_recovering(
+        envs, task, failure):
     env = envs[task]
     _, _, info = _rollout(env, ScriptedBasePolicy(task, rates={}), 150, seed=0,
                           options={"failure": failure})
