@@ -236,8 +236,9 @@ class ScriptedBasePolicy:
         return [S.lift(self.safe_z, OPEN), *S.round_lid(self.safe_z, to_outer=False, fingers=OPEN)]
 
     def _pick_job(self, view: ObsView, obj: str) -> Job:
-        # judged when it goes for the object, kept for that object until it is in its goal: a
-        # retry right after a miss (fingers closed just above it) looks the same to it
+        # judged when it goes for the object and kept for it until it is in its goal: a retry
+        # right after a miss (fingers closed just above it) no longer shows the cue, but it is
+        # the same situation
         weak = W.pick_weakness(self.task, view, obj) if self.weaknesses else None
         weak = weak or self._weak.get(obj)
         self._weak[obj] = weak
@@ -273,9 +274,10 @@ class ScriptedBasePolicy:
     def _carry_job(self, view: ObsView, obj: str) -> Job:
         """An object already in the fingers when the job starts: carry it to its goal."""
         weak = W.HELD_AT_START if self.weaknesses else None
+        hold = weak is not None and weak.never_releases
         phases = [S.lift(self.safe_z, CLOSE),
-                  *S.place(self._spot(view, obj), self.safe_z, obj, hold=weak is not None)]
-        end = len(phases) if weak is not None else len(phases) - 2
+                  *S.place(self._spot(view, obj), self.safe_z, obj, hold=hold)]
+        end = len(phases) if hold else len(phases) - 2
         return Job("carry", self._script(phases), obj=obj, weakness=weak, holding=(0, end))
 
     def _order(self, view: ObsView, names: list[str]) -> list[str]:

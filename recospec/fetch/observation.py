@@ -48,6 +48,9 @@ class ObsView:
     def pos(self, name: str) -> np.ndarray:
         return self._obs[self._layout[f"{name}:pos"]].copy()
 
+    def vel(self, name: str) -> np.ndarray:
+        return self._obs[self._layout[f"{name}:vel"]].copy()
+
     def quat(self, name: str) -> np.ndarray:
         return self._obs[self._layout[f"{name}:quat"]].copy()
 

@@ -13,27 +13,31 @@ says, for each such state, what the base gets wrong. Each weakness is
 - **consistent**: a fixed size and direction per situation, so that an actor that sees only
   the base's latent can learn the correction (the latent shows the biased aim beside the true
   object position, the phase and the lid angle);
-- **small enough for a bounded residual**: the base's move law is ``GAIN * error`` (5 per metre),
-  so a residual of ``0.25 * a_r`` holds the arm up to 5 cm from the base's aim; every offset here
-  is at most that, and the gripper weakness flips with ``|a_r[3]| > 0.4`` at scale 0.5.
+- **small enough for a bounded residual**: off-nominal the base is hesitant near contact (a
+  pick's descent and the lid's push move with ``CONTACT_GAIN`` = 5 per metre), so a residual of
+  ``0.25 * a_r`` moves its aim there by up to 5 cm: enough for every shortfall and offset here
+  but the lid's, of which it undoes enough; the held object is let go with ``|a_r[3]| > 0.4``
+  at the gripper scale 0.5.
 
-========================== ============================== ===================================
-situation the base sees     weakness                       failures that start there
-========================== ============================== ===================================
-object in a receptacle      reach stops ``RIM_SHORT`` high   wrong_{broccoli,corn,pumpkin}_...
-that is not its goal
-object on the floor, in a   reach stops ``FLOOR_SHORT``     dropped_vegetable_on_ground,
-task whose objects start    high                            dropped_can_on_ground
+=========================== ================================= ===============================
+situation the base sees      weakness                          failures that start there
+=========================== ================================= ===============================
+an object in a receptacle    the reach stops ``RIM_SHORT``     wrong_broccoli_receptacle,
+that is not its goal         (4.5 cm) above the grasp height   wrong_corn_receptacle,
+                                                               wrong_pumpkin_receptacle
+an object on the floor, in   the reach stops ``FLOOR_SHORT``   dropped_vegetable_on_ground,
+a task whose objects start   (5.5 cm) short                    dropped_can_on_ground
 on the table
-a can lying on the table    grasp point ``LYING_OFFSET``    fallen_can_on_table
-                            off its axis (+y)
-an object right under the   grasp point ``UNDER_HAND_OFFSET`` dropped_vegetable_on_table,
-open hand at the job start  off (-y)                        dropped_box, dropped_cable
-an object already in the    carries it there, lowers it,    can_held_not_released,
-fingers at the job start    never opens                     object_grasped_not_inserted
-the lid, job begun on its   sees the face ``LID_SHALLOW``   unclosed_lid
-outer side                  near: pushes too softly
-========================== ============================== ===================================
+a can lying on the table     the grasp point ``LYING_OFFSET``  fallen_can_on_table
+                             (6 cm, +y) off its axis
+an object right under the    the reach stops                   dropped_vegetable_on_table,
+open hand (just let go of)   ``UNDER_HAND_SHORT`` (5 cm) short dropped_box, dropped_cable
+an object already in the     it carries it over its goal and   can_held_not_released,
+fingers at the job start     lowers it, and never opens        object_grasped_not_inserted
+the lid, the first lid job   it sees the lid ``LID_OFFSET``    unclosed_lid
+begun on its outer side      (16 cm) along the hinge and
+                             pushes beyond its end
+=========================== ================================= ===============================
 
 docs/fetch.md ("The base policy") says why a VLA would plausibly show each, and
 docs/results/ceiling.md what each leaves of the base alone and what a bounded oracle gets back.
@@ -116,16 +120,16 @@ def on_floor(pos) -> bool:
 
 def held(task: TaskDef, view: ObsView, obj: str, closing: bool = False) -> bool:
     """The base's own "it is in my fingers": the object between them and the fingers on it,
-    not closed on nothing. ``closing``: the base itself is closing its fingers (it grasped it);
-    otherwise they must also be no wider than the object there, since a reach for it keeps
-    them at least 3 mm wider (recospec/fetch/skills.py ``pick_opening``)."""
+    not closed on nothing nor open. The fingers must be no wider than the object there, since
+    a reach for it keeps them at least 3 mm wider (recospec/fetch/skills.py ``pick_opening``);
+    ``closing`` (the base itself closed them on it) allows 12 mm, for a grip that has shifted
+    on the object."""
     d = view.pos(obj) - view.grip
     if not (np.hypot(d[0], d[1]) < 0.04 and -0.10 < d[2] < 0.04):
         return False
     opening = float(np.mean(view.fingers))
-    if closing:
-        return opening > 0.004
-    return bool(0.004 < opening < S.object_half_width(task, view, obj) + 0.002)
+    slack = 0.012 if closing else 0.002
+    return bool(0.004 < opening < S.object_half_width(task, view, obj) + slack)
 
 
 def under_hand(view: ObsView, obj: str) -> bool:
