@@ -2,11 +2,11 @@
 
 from recospec.descriptor.limits import FIELDS, MAX_BYTES
 from recospec.descriptor.reading import (
-           Descriptor,
-           DescriptorRecord,
-           read_descriptor,
-           read_descriptor_lines,
-           read_partial,
+    Descriptor,
+    DescriptorRecord,
+    read_descriptor,
+    read_descriptor_lines,
+    read_partial,
 )
 from recospec.descriptor.rejection import Reason, Rejection
 

@@ -1,6 +1,6 @@
 """``RemoteBasePolicy``: a policy server (openpi protocol) as the frozen base of residual RL.
 
-It implements :class:`recospec.policy.BasePolicy` for a Fetch task env: ``act(obs)`` returns
+It implements :class:`recospec.ports.BasePolicy` for a Fetch task env: ``act(obs)`` returns
 the base action and the latent, from action chunks the server sends.
 
 **Chunks.** Each query sends the camera images, the state and the prompt (and recospec's

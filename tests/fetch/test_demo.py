@@ -18,9 +18,10 @@ from recospec.cli import main
 
 def test_demo_writes_a_frame_strip_the_trace_and_the_rewards(tmp_path, capsys):
     code = main(["demo", "--task", "soda_can_disposal", "--failure", "can_held_not_released",
-                 "--steps", "20", "--frames", "3", "--out", str(tmp_path)])
+                 "--steps", "30", "--frames", "3", "--out", str(tmp_path)])
     out = capsys.readouterr().out
     assert code == 0, out
+    # The closed-loop recovery lets go within about 25 steps, then hands back to the base.
     assert str(tmp_path / "frames.png") in out and "Q-score 0.3 -> 0.6" in out
     with Image.open(tmp_path / "frames.png") as strip:
         assert strip.size == (3 * 320, 240)
@@ -32,7 +33,7 @@ def test_demo_writes_a_frame_strip_the_trace_and_the_rewards(tmp_path, capsys):
     assert "can_held_not_released" in text and "R = " in text and "at trigger" in text
     with open(tmp_path / "rewards.csv", newline="") as fh:
         rows = list(csv.DictReader(fh))
-    assert len(rows) == 20 and set(rows[0]) >= {"step", "reward", "place", "qscore"}
+    assert len(rows) == 30 and set(rows[0]) >= {"step", "reward", "place", "qscore"}
     assert float(rows[-1]["qscore"]) == pytest.approx(0.6)
 
 

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import itertools
 import math
 
 import numpy as np
@@ -225,7 +226,7 @@ def test_potential_mode_telescopes(trajectory):
         out = reward(trajectory[t], None, trajectory[t + 1])
         total += gamma**t * out.total
         outs.append(out)
-    for before, after in zip(outs, outs[1:]):  # Phi(s', u') of a step is Phi(s, u) of the next
+    for before, after in itertools.pairwise(outs):  # Phi(s', u') of a step is Phi(s, u) of the next
         assert after.potential[0] == pytest.approx(before.potential[1], abs=1e-9)
     T = len(trajectory) - 1
     phi_0, phi_T = outs[0].potential[0], outs[-1].potential[1]

@@ -3,6 +3,8 @@ off; completions pay; latched memories; batched rows equal single evaluations.""
 
 from __future__ import annotations
 
+import itertools
+
 import numpy as np
 import pytest
 from hypothesis import given, settings
@@ -46,7 +48,7 @@ def recovery():
 def run(variant, traj):
     reward = compile_descriptor(spec_of("soda_can_disposal"), CAN, variant=variant)
     reward.reset(traj[0])
-    return reward, [reward(a, None, b) for a, b in zip(traj, traj[1:])]
+    return reward, [reward(a, None, b) for a, b in itertools.pairwise(traj)]
 
 
 def test_a_recovery_moves_through_every_stage_and_ends_done():
@@ -99,7 +101,7 @@ def test_latched_remembers_the_grasp_after_the_release():
             "entities": ["soda can", "trash can"], "confidence": 1.0, "reward_mask": [0, 0, 1, 0]}
     reward = compile_descriptor(spec_of("soda_can_disposal"), held)
     reward.reset(traj[3])
-    outs = [reward(a, None, b) for a, b in zip(traj[3:], traj[4:])]
+    outs = [reward(a, None, b) for a, b in itertools.pairwise(traj[3:])]
     assert [o.stage for o in outs[:3]] == ["transport", "release", "release"]
     falling = outs[2]  # not held at s any more, held since the trigger: placing still counts
     assert falling.terms["place"].gate == 1.0 and falling.terms["place"].contribution > 0
@@ -109,7 +111,7 @@ def test_reset_rows_keeps_the_other_rows_stage():
     traj = recovery()
     reward = compile_descriptor(spec_of("soda_can_disposal"), CAN)
     reward.reset(stack([traj[0], traj[0]]))
-    for a, b in zip(traj[:4], traj[1:5]):
+    for a, b in itertools.pairwise(traj[:5]):
         reward(stack([a, a]), None, stack([b, b]))
     assert reward.stage.tolist() == [3, 3]  # release
     reward.reset_rows([1], stack([traj[4], traj[0]]))
@@ -127,7 +129,7 @@ def test_the_tracked_stage_never_decreases(trajectory, variant):
         return
     order = reward.stage_names
     seen = [order.index(reward.stage)]
-    for a, b in zip(trajectory, trajectory[1:]):
+    for a, b in itertools.pairwise(trajectory):
         out = reward(a, None, b)
         assert order.index(out.stage) == seen[-1]
         seen.append(order.index(out.next_stage))
@@ -165,7 +167,7 @@ def test_streaming_steps_equal_calls():
     b = compile_descriptor(spec_of("soda_can_disposal"), CAN)
     a.reset(traj[0])
     b.reset(traj[0])
-    for s, s1 in zip(traj, traj[1:]):
+    for s, s1 in itertools.pairwise(traj):
         x, y = a(s, np.zeros(4), s1), b.step(np.zeros(4), s1)
         assert x.to_json() == y.to_json()
 

@@ -8,9 +8,9 @@ import pytest
 pytest.importorskip("mujoco")
 pytest.importorskip("gymnasium_robotics")
 
-from recospec.fetch.behaviours import LID_HACKS, PICK_HACKS, hacks_for  # noqa: E402
-from recospec.reward.trajectory import read_trajectory  # noqa: E402
-from recospec.train.recording import record_failure  # noqa: E402
+from recospec.fetch.behaviours import LID_HACKS, PICK_HACKS, hacks_for
+from recospec.reward.trajectory import read_trajectory
+from recospec.train.recording import record_failure
 
 
 def test_hacks_cover_the_issue_list():
