@@ -4,6 +4,10 @@
 # continues unfinished ones from their last checkpoint; the other steps rewrite their files).
 #
 #   bash docs/results/run_task.sh TASK CHECK_FAILURE OTHER_FAILURE [LIBRARY]
+#   PART=check bash docs/results/run_task.sh TASK CHECK_FAILURE OTHER_FAILURE [LIBRARY]
+#
+# PART=check stops after the learning check (rank gate, M3/M4 training, paired comparison); a
+# later full run reuses its finished entries.
 #
 # CHECK_FAILURE gets the learning check (M3 and M4 on 4 paired seeds, issue 13) and M2 on 3;
 # OTHER_FAILURE gets M2, M3 and M4 on 3 seeds. Then the paired comparison, the evaluation with
@@ -24,13 +28,15 @@ for F in "$CHECK" "$OTHER"; do
 done
 
 recospec train "${COMMON[@]}" --failure "$CHECK" --variant M3 M4 --seed 0 1 2 3
-recospec train "${COMMON[@]}" --failure "$CHECK" --variant M2 --seed 0 1 2
-recospec train "${COMMON[@]}" --failure "$OTHER" --variant M2 M3 M4 --seed 0 1 2
 
 recospec library compare --library "$LIB" --task "$TASK" --failure "$CHECK" \
   --variants M3 M4 --budget "$BUDGET" --window 16384 --json > "$OUT/${TASK}_learning_check.json"
 recospec library compare --library "$LIB" --task "$TASK" --failure "$CHECK" \
   --variants M3 M4 --budget "$BUDGET" --window 16384 > "$OUT/${TASK}_learning_check.txt"
+[ "${PART:-all}" = check ] && exit 0
+
+recospec train "${COMMON[@]}" --failure "$CHECK" --variant M2 --seed 0 1 2
+recospec train "${COMMON[@]}" --failure "$OTHER" --variant M2 M3 M4 --seed 0 1 2
 
 EV=(--task "$TASK" --failure "$CHECK" "$OTHER" --method M1 M2 M3 M4 --seed 0 1 2
     --trials 40 --interval 10 --library "$LIB" --workers 2 --out "$OUT")  # 20 per failure (in turn)
