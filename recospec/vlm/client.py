@@ -6,8 +6,12 @@ in OpenAI's shape; that endpoint, non-streaming, is all recospec needs, so it ta
 
 Behaviour, all of it tested against a loopback server (tests/vlm/):
 
-- **Timeout** (``timeout`` s, default 60): for connecting, for each read, and for the whole
-  body; past it the try fails with :class:`VLMTimeoutError`.
+- **Timeout** (``timeout`` s, default 60): one deadline for the whole try, connecting,
+  sending, the status line, the headers and the body together. At the deadline the socket is
+  shut down from a timer thread, so a server that drips a byte at a time cannot keep a try
+  alive; the try fails with :class:`VLMTimeoutError`.
+- **Redirects are refused**: a 3xx answer is :class:`VLMRedirectError`, naming the location;
+  the request is never re-sent, so the API key goes to the configured server only.
 - **Retries** (``retries``, default 2, so at most 3 tries): only what may pass: refused or reset
   connections, timeouts, HTTP 408/409/429 and 5xx. Other 4xx and malformed bodies are not
   retried: the same request would fail the same way. Between tries the client sleeps
@@ -30,6 +34,8 @@ import logging
 import math
 import os
 import random
+import socket
+import threading
 import time
 import urllib.error
 import urllib.parse
@@ -43,6 +49,7 @@ from recospec.vlm.errors import (
     VLMConnectionError,
     VLMError,
     VLMHTTPError,
+    VLMRedirectError,
     VLMResponseError,
     VLMTimeoutError,
 )
@@ -142,8 +149,15 @@ class ChatClient:
         self._rng = random.Random(seed)
         self._sleep = sleep
         host = urllib.parse.urlsplit(self.url).hostname or ""
-        handlers = [urllib.request.ProxyHandler({})] if host in _LOOPBACK or host.startswith("127.") else []
-        self._opener = urllib.request.build_opener(*handlers)
+        self._direct = host in _LOOPBACK or host.startswith("127.")
+
+    def _opener(self, deadline: _Deadline) -> urllib.request.OpenerDirector:
+        """An opener whose connections the deadline can cut, and that follows no redirect."""
+        handlers: list = [_RefuseRedirects(), _DeadlineHTTPHandler(deadline),
+                          _DeadlineHTTPSHandler(deadline)]
+        if self._direct:
+            handlers.append(urllib.request.ProxyHandler({}))
+        return urllib.request.build_opener(*handlers)
 
     def __repr__(self) -> str:  # never shows the key
         return f"ChatClient(url={self.url!r}, model={self.model!r}, timeout={self.timeout:g})"
@@ -194,9 +208,24 @@ class ChatClient:
         if self._api_key:
             headers["Authorization"] = f"Bearer {self._api_key}"
         req = urllib.request.Request(self.url, data=data, headers=headers, method="POST")
-        deadline = time.monotonic() + self.timeout
+        deadline = _Deadline(self.timeout)
+        opener = self._opener(deadline)
+        deadline.start()
         try:
-            with self._opener.open(req, timeout=self.timeout) as resp:
+            body = self._send(opener, req, deadline)
+        except VLMError:
+            if deadline.expired:
+                raise self._timed_out() from None
+            raise
+        finally:
+            deadline.cancel()
+        if deadline.expired:  # a cut connection can look like a short body: never trust it
+            raise self._timed_out()
+        return body
+
+    def _send(self, opener, req, deadline: _Deadline) -> bytes:
+        try:
+            with opener.open(req, timeout=self.timeout) as resp:
                 return _read_body(resp, deadline, self.timeout, self.url)
         except urllib.error.HTTPError as exc:
             try:
@@ -205,14 +234,16 @@ class ChatClient:
                 body = b""
             raise VLMHTTPError(exc.code, _excerpt(body), self.url) from None
         except urllib.error.URLError as exc:
-            if isinstance(exc.reason, TimeoutError):
+            if isinstance(exc.reason, TimeoutError) or deadline.expired:
                 raise self._timed_out() from None
             raise VLMConnectionError(
                 f"expected a chat-completions server at {self.url}, found none: {exc.reason}"
             ) from None
         except TimeoutError:
             raise self._timed_out() from None
-        except (http.client.HTTPException, OSError) as exc:
+        except (http.client.HTTPException, OSError, ValueError) as exc:
+            if deadline.expired:
+                raise self._timed_out() from None
             raise VLMConnectionError(
                 f"expected a complete HTTP reply from {self.url}, found the connection broken: "
                 f"{type(exc).__name__}: {exc}"
@@ -223,11 +254,113 @@ class ChatClient:
                                "found none in time")
 
 
-def _read_body(resp, deadline: float, timeout: float, url: str) -> bytes:
+class _Deadline:
+    """One try's deadline: at ``seconds`` from :meth:`start`, shut down every watched socket.
+
+    A blocked read then returns or fails at once, whatever the server is doing; the caller
+    sees :attr:`expired` and reports a timeout.
+    """
+
+    def __init__(self, seconds: float):
+        self.seconds = seconds
+        self.expired = False
+        self._sockets: list = []
+        self._lock = threading.Lock()
+        self._timer = threading.Timer(seconds, self._expire)
+        self._timer.daemon = True
+
+    def start(self) -> None:
+        self._ends = time.monotonic() + self.seconds
+        self._timer.start()
+
+    def cancel(self) -> None:
+        self._timer.cancel()
+
+    def remaining(self) -> float:
+        return max(0.001, self._ends - time.monotonic())
+
+    def watch(self, sock) -> None:
+        with self._lock:
+            self._sockets.append(sock)
+            if self.expired:
+                _shut(sock)
+
+    def _expire(self) -> None:
+        with self._lock:
+            self.expired = True
+            for sock in self._sockets:
+                _shut(sock)
+
+
+def _shut(sock) -> None:
+    try:  # the plain socket's shutdown, also for a TLS socket: unblocks any recv at once
+        socket.socket.shutdown(sock, socket.SHUT_RDWR)
+    except (OSError, ValueError):
+        pass
+
+
+def _watched(deadline: _Deadline, connection_class):
+    """A connection factory whose every socket (the TCP one, then its TLS wrapper) the deadline
+    can shut down; the response keeps reading from the same socket after urllib lets go of
+    the connection, so the sockets are what is watched."""
+
+    class Watched(connection_class):
+        def connect(self):
+            super().connect()
+            deadline.watch(self.sock)
+
+    def create(*args, **kwargs):
+        sock = socket.create_connection(*args, **kwargs)
+        deadline.watch(sock)
+        return sock
+
+    def make(host, **kwargs):
+        kwargs["timeout"] = min(kwargs.get("timeout") or deadline.seconds, deadline.remaining())
+        connection = Watched(host, **kwargs)
+        connection._create_connection = create
+        return connection
+
+    return make
+
+
+class _DeadlineHTTPHandler(urllib.request.HTTPHandler):
+    def __init__(self, deadline: _Deadline):
+        super().__init__()
+        self._deadline = deadline
+
+    def http_open(self, req):
+        return self.do_open(_watched(self._deadline, http.client.HTTPConnection), req)
+
+
+class _DeadlineHTTPSHandler(urllib.request.HTTPSHandler):
+    def __init__(self, deadline: _Deadline):
+        super().__init__()
+        self._deadline = deadline
+
+    def https_open(self, req):
+        return self.do_open(_watched(self._deadline, http.client.HTTPSConnection), req,
+                            context=self._context)
+
+
+class _RefuseRedirects(urllib.request.HTTPRedirectHandler):
+    """Every redirect is an error naming where it pointed; nothing is sent there."""
+
+    def _refuse(self, req, fp, code, msg, headers):
+        location = headers.get("Location") or headers.get("URI") or "(no location given)"
+        try:
+            fp.close()
+        except (OSError, AttributeError):
+            pass
+        raise VLMRedirectError(code, _excerpt(location), req.full_url)
+
+    http_error_301 = http_error_302 = http_error_303 = http_error_307 = http_error_308 = _refuse
+
+
+def _read_body(resp, deadline: _Deadline, timeout: float, url: str) -> bytes:
     chunks: list[bytes] = []
     size = 0
     while True:
-        if time.monotonic() > deadline:
+        if deadline.expired:
             raise VLMTimeoutError(f"expected the whole reply from {url} within {timeout:g} s, "
                                   "found it still arriving")
         chunk = resp.read(65536)

@@ -128,7 +128,7 @@ class VLMDetector:
                 self._record(Attempt(index, "not_confident", reasons=reasons, **common))
                 return None
             self._record(Attempt(index, "rejected", reasons=reasons, **common))
-            messages = [*messages, {"role": "assistant", "content": reply.content},
+            messages = [*messages, prompt.echo_message(reply.content),
                         prompt.rejection_message(result.rejection)]
         log.warning("vlm detector: no accepted descriptor for task %s in %d tries", task.name,
                     self.max_tries)

@@ -44,5 +44,18 @@ class VLMHTTPError(VLMError):
         super().__init__(f"expected HTTP 200 from {url}, found HTTP {self.status}: {body or '(empty body)'}")
 
 
+class VLMRedirectError(VLMError):
+    """The server answered with a redirect. It is never followed: a redirect would carry the
+    request, API key included, to a host nobody configured. Not retried."""
+
+    def __init__(self, status: int, location: str, url: str):
+        self.status = int(status)
+        self.location = location
+        self.url = url
+        super().__init__(f"expected an answer from {url}, found HTTP {self.status}: a redirect to "
+                         f"{location}, which recospec does not follow (point the base URL at "
+                         "the server itself)")
+
+
 class VLMResponseError(VLMError):
     """A 200 reply whose body is not a chat completion (not JSON, no choices, no content)."""

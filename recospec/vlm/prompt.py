@@ -191,18 +191,50 @@ def messages(spec: ir.Spec, task: ir.TaskDecl, frames: Sequence[Any],
             user_message(task, frames, interval_s)]
 
 
+MAX_REASONS = 20  # reasons sent back per re-prompt; the rest are counted, not sent
+MAX_REASON_CHARS = 1000  # a reason's JSON beyond this has its long strings cut
+MAX_ECHO_CHARS = 16_000  # the model's rejected reply, as resent in the assistant turn
+
+
+def _cut(text: str, limit: int) -> str:
+    if len(text) <= limit:
+        return text
+    return text[:limit] + f"... [cut: {len(text) - limit} more characters]"
+
+
+def _bounded(reason: dict) -> dict:
+    if len(json.dumps(reason)) <= MAX_REASON_CHARS:
+        return reason
+    out = {}
+    for key, value in reason.items():
+        if not isinstance(value, (str, int, float, bool, type(None))):
+            value = json.dumps(value)
+        out[key] = _cut(value, 200) if isinstance(value, str) else value
+    return out
+
+
+def echo_message(reply: str) -> dict:
+    """The model's rejected reply as the assistant turn of the re-prompt, cut to
+    :data:`MAX_ECHO_CHARS` so a huge reply cannot grow every later request."""
+    return {"role": "assistant", "content": _cut(reply, MAX_ECHO_CHARS)}
+
+
 def rejection_message(rejection: Rejection) -> dict:
     """The follow-up user turn after the compiler rejected the model's descriptor.
 
-    The reasons go back as JSON, exactly as the compiler produced them (code, field, value,
-    message, hint): docs/rejections.md says a loop may hand them back verbatim, and must not
-    repair the reply itself.
+    The reasons go back as JSON, as the compiler produced them (code, field, value, message,
+    hint): docs/rejections.md says a loop may hand them back verbatim, and must not repair the
+    reply itself. Bounded: at most :data:`MAX_REASONS` reasons, each at most about
+    :data:`MAX_REASON_CHARS` characters (long strings cut), the rest counted.
     """
-    reasons = [r.model_dump(mode="json") for r in rejection.reasons]
+    reasons = [_bounded(r.model_dump(mode="json")) for r in rejection.reasons[:MAX_REASONS]]
+    more = len(rejection.reasons) - len(reasons)
     text = (
-        "The compiler rejected your descriptor. Every reason, as JSON (code, field, value, "
-        "message, hint):\n" + json.dumps(reasons, indent=1) + "\n"
-        "Answer again with one corrected JSON object in the same format, using only the "
+        "The compiler rejected your descriptor. "
+        + ("Every reason" if not more else f"The first {len(reasons)} reasons") +
+        ", as JSON (code, field, value, message, hint):\n" + json.dumps(reasons, indent=1) + "\n"
+        + (f"({more} more reasons of the same kinds are not shown.)\n" if more else "")
+        + "Answer again with one corrected JSON object in the same format, using only the "
         "names and labels of the instructions."
     )
     return {"role": "user", "content": text}
