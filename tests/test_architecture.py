@@ -27,6 +27,7 @@ LAYERS: list[tuple[str, ...]] = [
     ("engine", "descriptor"),
     ("lang",),
     ("ports",),
+    ("safeio",),  # the one safe file reader and text escaper (docs/security.md)
     ("", "errors"),  # "" is recospec/__init__.py (the lazy public names)
 ]
 RANK = {pkg: i for i, row in enumerate(LAYERS) for pkg in row}

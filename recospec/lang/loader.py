@@ -59,26 +59,26 @@ def _checked(spec: ir.Spec, sources: dict[str, str]) -> list[Diagnostic]:
     """The semantic checks' diagnostics, from the cache when these exact sources were checked."""
     texts = [f"{m.path}\x00{sources.get(m.path, '')}" for m in spec.modules]
     cache_key = cache.key("checks", *texts)
-    hit = cache.get(cache_key)
+    hit = cache.get(cache_key, "checks")
     if isinstance(hit, list):
         return hit
     from recospec.lang.lint import lint
 
     found = list(lint(spec))
-    cache.put(cache_key, found)
+    cache.put(cache_key, "checks", found)
     return found
 
 
 def _parsed(source: str, name: str) -> tuple[ir.Module, list[Diagnostic]]:
     """Lower one file, from the cache when this exact text was lowered before."""
     cache_key = cache.key("module", name, source)
-    hit = cache.get(cache_key)
+    hit = cache.get(cache_key, "module")
     if isinstance(hit, tuple) and len(hit) == 2 and isinstance(hit[0], ir.Module):
-        return hit
+        return hit[0], list(hit[1])
     from recospec.lang.lower import parse_module
 
     result = parse_module(source, name)
-    cache.put(cache_key, result)
+    cache.put(cache_key, "module", result)
     return result
 
 

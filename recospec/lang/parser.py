@@ -38,40 +38,39 @@ _TERMINAL_WORDS = {
 
 
 
+GRAMMAR_MAX_BYTES = 1024 * 1024
+
+
 @functools.lru_cache(maxsize=1)
 def get_parser() -> Lark:
-    text = grammar_path().read_text(encoding="utf-8")
-    return Lark(
-        text,
-        parser="lalr",
-        lexer="contextual",
-        propagate_positions=True,
-        maybe_placeholders=False,
-        cache=_cache_file(text),
-    )
+    """The LALR parser, from recospec's cache of its tables when they were built before.
 
-
-def _cache_file(grammar_text: str) -> str | bool:
-    """Where Lark may cache the built parser: only in recospec's own trusted cache directory.
-
-    Lark's cache is a pickle, so a world-writable place like /tmp would let another user plant
-    one; without a trusted directory the parser is simply built each time (about 50 ms).
+    Lark's own ``cache=`` option writes and reads a pickle by path; recospec never uses it.
+    The tables are cached instead as plain JSON data in the spec cache (private, re-verified,
+    recospec/lang/cache.py) and handed to Lark's loader as a dict: building them costs about
+    200 ms, loading them about 30 ms (docs/security.md).
     """
-    import hashlib
-
+    from recospec import safeio
     from recospec.lang import cache
 
-    directory = cache.cache_dir()
-    if directory is None:
-        return False
+    text = safeio.read_text(grammar_path(), limit=GRAMMAR_MAX_BYTES, what="grammar")
+    cache_key = cache.key("parser", lark.__version__, text)
+    hit = cache.get(cache_key, "parser")
+    if isinstance(hit, dict) and set(hit) == {"data", "memo"}:
+        try:
+            return Lark._load_from_dict(hit["data"], hit["memo"], propagate_positions=True)
+        except Exception:  # noqa: BLE001 - tables Lark cannot load: build them afresh
+            pass
+    parser = Lark(text, parser="lalr", lexer="contextual", propagate_positions=True,
+                  maybe_placeholders=False)
     try:
-        directory.mkdir(mode=0o700, parents=True, exist_ok=True)
-    except OSError:
-        return False
-    if not cache.trusted(directory):
-        return False
-    digest = hashlib.sha256((lark.__version__ + grammar_text).encode()).hexdigest()[:16]
-    return str(directory / f"lark-{digest}.cache")
+        from lark.lark import Rule, TerminalDef
+
+        data, memo = parser.memo_serialize([TerminalDef, Rule])
+        cache.put(cache_key, "parser", {"data": data, "memo": memo})
+    except Exception:  # noqa: BLE001 - a Lark without this API: the parser is simply not cached
+        pass
+    return parser
 
 
 def parse_text(text: str, filename: str = "<string>") -> Tree:

@@ -36,7 +36,7 @@ def test_corrupt_entries_are_ignored(tmp_path, monkeypatch):
     monkeypatch.setenv("RECOSPEC_CACHE_DIR", str(d))
     load(SPECS / "stdlib.reco")
     for entry in d.iterdir():
-        entry.write_bytes(b"not a pickle")
+        entry.write_bytes(b"not an entry")
     assert load(SPECS / "stdlib.reco").ok
 
 
@@ -45,6 +45,6 @@ def test_a_directory_others_can_write_is_not_trusted(tmp_path, monkeypatch):
     d.mkdir()
     os.chmod(d, 0o777)
     monkeypatch.setenv("RECOSPEC_CACHE_DIR", str(d))
-    cache.put("k", [1, 2])
-    assert cache.get("k") is None
+    cache.put("k", "parser", [1, 2])
+    assert cache.get("k", "parser") is None
     assert not list(d.iterdir())
