@@ -2,11 +2,15 @@
 
 An import names a file relative to the importing file; failing that, each directory of the
 search path; failing that, the specs shipped inside the package (so ``import "stdlib.reco"``
-works from any directory once recospec is installed).
+works from any directory once recospec is installed). Only ``.reco`` files whose real path lies
+under the root spec's folder, a search-path folder or the shipped specs are ever opened: an
+import cannot read, or show a line of, any other file (docs/security.md).
 """
 
 from __future__ import annotations
 
+import os
+import stat
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -43,9 +47,9 @@ def load(
     Never raises on bad input: syntax errors, unreadable files and import problems all come
     back as diagnostics.
     """
-    loader = _Loader([Path(p) for p in search_path])
     root = Path(path)
-    loader.visit(root, text=text, importer=None, chain=())
+    loader = _Loader([Path(p) for p in search_path], root)
+    loader.visit(root, text=text)
     if loader.failed:
         return LoadResult(None, loader.diagnostics, loader.sources)
     spec = ir.Spec(root=str(root), modules=tuple(loader.modules))
@@ -105,23 +109,46 @@ def _dedupe(diags: Iterable[Diagnostic]) -> list[Diagnostic]:
     return out
 
 
+MAX_TOTAL_BYTES = 64 * 1024 * 1024  # all the sources of one spec, imports included
+
+
 class _Loader:
-    def __init__(self, search_path: list[Path]):
+    """Loads a root file and its imports depth-first, without recursion (an import chain of
+    any length is a loop, not a stack), keeping imports before their importers."""
+
+    def __init__(self, search_path: list[Path], root: Path):
         self.search_path = search_path
+        # imports resolve inside these folders only (docs/security.md): the root spec's own
+        # folder, the -I folders and the shipped specs, each with its symlinks resolved
+        self.roots = [_real(root.parent), *(_real(d) for d in search_path),
+                      _real(shipped_specs_dir())]
         self.modules: list[ir.Module] = []
         self.loaded: dict[Path, str] = {}
         self.diagnostics: list[Diagnostic] = []
         self.sources: dict[str, str] = {}
         self.failed = False
+        self.total = 0
 
-    def visit(
-        self,
-        path: Path,
-        *,
-        text: str | None,
-        importer: ir.ImportDecl | None,
-        chain: tuple[Path, ...],
-    ) -> None:
+    def visit(self, root: Path, *, text: str | None) -> None:
+        frame = self._enter(root, text=text, importer=None, chain=())
+        stack = [frame] if frame else []
+        while stack:
+            module, imports, path, chain = stack[-1]
+            imp = next(imports, None)
+            if imp is None:
+                stack.pop()
+                self.modules.append(module)
+                continue
+            target = self.resolve(imp, path)
+            if target is None:
+                continue
+            child = self._enter(target, text=None, importer=imp, chain=chain)
+            if child:
+                stack.append(child)
+
+    def _enter(self, path: Path, *, text: str | None, importer: ir.ImportDecl | None,
+               chain: tuple[Path, ...]):
+        """Read and lower one file; the frame to walk its imports from, or None."""
         key = path.resolve() if text is None else path
         if key in chain:
             cycle = " -> ".join(p.name for p in (*chain[chain.index(key):], key))
@@ -134,48 +161,82 @@ class _Loader:
                     hint="move the shared declarations into a file both can import",
                 )
             )
-            return
+            return None
         if key in self.loaded:
-            return
+            return None
         name = str(path)
         try:
             source = text if text is not None else read_source(path)
+            self.total += len(source)
+            if self.total > MAX_TOTAL_BYTES:
+                raise RecoSyntaxError(Diagnostic(
+                    code="syntax-too-large", level="error",
+                    message=f"expected at most {MAX_TOTAL_BYTES} bytes of spec sources in all, "
+                            "imports included, found more",
+                    span=importer.span if importer else None))
             self.sources[name] = source
             module, diags = _parsed(source, name)
         except RecoSyntaxError as exc:
             diag = exc.diagnostic
-            if importer is not None and diag.code == "io-error":
+            if importer is not None and diag.code in ("io-error", "syntax-too-large"):
                 diag = diag.model_copy(update={"span": importer.span})
             self.diagnostics.append(diag)
             self.failed = True
-            return
+            return None
         self.loaded[key] = name
         self.diagnostics.extend(diags)
-        for imp in module.imports:
-            target = self.resolve(imp, path)
-            if target is None:
-                self.diagnostics.append(
-                    Diagnostic(
-                        code="import-not-found",
-                        level="error",
-                        message=f"expected an importable file, found no '{imp.path}'",
-                        span=imp.span,
-                        hint="imports resolve relative to the file, then the search path, "
-                        "then recospec's shipped specs",
-                    )
-                )
-                continue
-            self.visit(target, text=None, importer=imp, chain=(*chain, key))
-        self.modules.append(module)
+        return module, iter(module.imports), path, (*chain, key)
 
     def resolve(self, imp: ir.ImportDecl, importer_path: Path) -> Path | None:
+        """The file ``imp`` names, or None with a diagnostic: relative to the importing file,
+        then each -I folder, then the shipped specs; only a ``.reco`` regular file whose real
+        path lies under one of :attr:`roots` counts. Nothing else is ever opened."""
         candidates = [importer_path.parent / imp.path]
         candidates += [d / imp.path for d in self.search_path]
         candidates.append(shipped_specs_dir() / imp.path)
-        for c in candidates:
-            try:
-                if c.is_file():
+        outside = False
+        if imp.path.endswith(".reco"):
+            for c in candidates:
+                real = _real(c)
+                if real.suffix != ".reco" or not any(real.is_relative_to(r) for r in self.roots):
+                    outside = outside or _exists(c)
+                    continue
+                if _is_regular(real):
                     return c
-            except OSError:
-                continue
+        why = ("which is not a .reco file" if not imp.path.endswith(".reco") else
+               "which lies outside them" if outside else "none there")
+        self.diagnostics.append(
+            Diagnostic(
+                code="import-not-found",
+                level="error",
+                message=f"expected an importable .reco file under the spec's folder, the search "
+                        f"path or recospec's shipped specs, found '{imp.path}', {why}"
+                        if why != "none there" else
+                        f"expected an importable file, found no '{imp.path}'",
+                span=imp.span,
+                hint="imports resolve relative to the file, then the search path, "
+                "then recospec's shipped specs, and only to .reco files inside those folders",
+            )
+        )
         return None
+
+
+def _real(path: Path) -> Path:
+    try:
+        return Path(os.path.realpath(path))
+    except (OSError, ValueError):
+        return Path(os.path.abspath(path))
+
+
+def _exists(path: Path) -> bool:
+    try:
+        return os.path.lexists(path)
+    except (OSError, ValueError):
+        return False
+
+
+def _is_regular(path: Path) -> bool:
+    try:
+        return stat.S_ISREG(os.stat(path).st_mode)
+    except (OSError, ValueError):
+        return False
