@@ -208,3 +208,71 @@ def state_row(state: Mapping, i: int) -> dict:
 
 def take_rows(state: Mapping, index: np.ndarray) -> dict:
     return _map_state(state, lambda v: np.asarray(v)[index])
+
+
+# ---- states read from files: every number finite, every shape right ------------------------
+
+CHANNELS = ("pos", "angle", "grasp", "contact")
+_MAX_FLOAT = 1.7976931348623157e308
+
+
+def _number_problem(value, contact: bool) -> str | None:
+    """Why ``value`` is not a number a state may hold (None when it is one)."""
+    if contact:
+        if type(value) is bool or (type(value) in (int, float) and value in (0, 1)):
+            return None
+        return f"{_shown(value)} (contact is true or false)"
+    if type(value) is bool:
+        return f"{_shown(value)} (a boolean is not a number)"
+    if type(value) is int:
+        return None if abs(value) <= _MAX_FLOAT else "an integer too large for a float"
+    if type(value) is float:
+        return None if value - value == 0.0 else f"{value} (not a finite number)"
+    return _shown(value) + ("" if value is not None else " (not a number)")
+
+
+def _shown(value) -> str:
+    text = repr(value)
+    return text if len(text) <= 40 else text[:37] + "..."
+
+
+def check_state(state, where: str) -> dict:
+    """A single state read from a file (JSON data), checked strictly, or :class:`StateError`.
+
+    Channels are ``pos`` ({entity: [x, y, z]}), ``angle`` ({entity: number}), ``grasp``
+    ({gripper: {object: number}}) and ``contact`` ({a: {b: true|false}}); numbers are finite
+    ints or floats (not booleans, strings or null). The state itself is returned.
+    """
+    if not isinstance(state, dict):
+        raise StateError(f"{where}: expected a state object, found {type(state).__name__}")
+    unknown = sorted(map(str, set(state) - set(CHANNELS)))
+    if unknown:
+        raise StateError(f"{where}: expected keys {', '.join(CHANNELS)}, found "
+                         f"{', '.join(_shown(k) for k in unknown[:5])}")
+    for channel, table in state.items():
+        if not isinstance(table, dict):
+            raise StateError(f"{where}: expected {channel} as an object of entities, found "
+                             f"{type(table).__name__}")
+        for name, value in table.items():
+            if channel in ("grasp", "contact"):
+                if not isinstance(value, dict):
+                    raise StateError(f"{where}: expected {channel}.{name} as an object, found "
+                                     f"{_shown(value)}")
+                for other, v in value.items():
+                    problem = _number_problem(v, channel == "contact")
+                    if problem:
+                        raise StateError(f"{where}: expected a number for {channel}.{name}."
+                                         f"{other}, found {problem}")
+            elif channel == "pos":
+                if type(value) is not list or len(value) != 3:
+                    raise StateError(f"{where}: expected pos.{name} as [x, y, z], found "
+                                     f"{_shown(value)}")
+                for v in value:
+                    problem = _number_problem(v, False)
+                    if problem:
+                        raise StateError(f"{where}: expected numbers in pos.{name}, found {problem}")
+            else:
+                problem = _number_problem(value, False)
+                if problem:
+                    raise StateError(f"{where}: expected a number for angle.{name}, found {problem}")
+    return state

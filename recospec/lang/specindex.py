@@ -12,10 +12,12 @@ from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from recospec import safeio
 from recospec.errors import SpecError, UsageError
 from recospec.lang import ir
 from recospec.lang.loader import LoadResult, load
 from recospec.lang.shipped import shipped_specs_dir
+from recospec.lang.sources import MAX_SOURCE_BYTES
 
 _TASK_DECL = re.compile(r"(?m)^\s*task\s+([A-Za-z_][A-Za-z0-9_]*)\s*\{")
 
@@ -42,10 +44,11 @@ class SpecIndex:
         if self._files is None:
             found: dict[str, Path] = {}
             for path in self.candidate_files():
-                try:
-                    text = path.read_text(encoding="utf-8", errors="replace")
-                except OSError:
+                try:  # a FIFO, a device or a huge file here is no spec: skipped, never read
+                    data = safeio.read_bytes(path, limit=MAX_SOURCE_BYTES, what="spec")
+                except safeio.FileReadError:
                     continue
+                text = data.decode("utf-8", errors="replace")
                 for name in _TASK_DECL.findall(text):
                     found.setdefault(name, path)
             self._files = found

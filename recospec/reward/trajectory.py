@@ -17,15 +17,14 @@ s_0 is the trigger state. ``meta`` is data about the trajectory that no reward r
 
 from __future__ import annotations
 
-import json
 import math
-import zipfile
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 
-from recospec.errors import RecoError
+from recospec.engine.state import check_state
+from recospec.errors import RecoError, StateError
 
 MAX_BYTES = 256 * 1024 * 1024
 CHANNELS = ("pos", "angle", "grasp", "contact")
@@ -46,17 +45,26 @@ class Trajectory:
 
 
 def read_trajectory(path: str | Path) -> Trajectory:
+    """Read a trajectory file: JSON Lines, or ``.npz``; every problem is a TrajectoryError.
+
+    The file is read through :mod:`recospec.safeio` (a regular file of at most
+    :data:`MAX_BYTES`; an ``.npz`` member's declared size is checked before anything is
+    allocated) and every state is checked strictly (:func:`recospec.engine.state.check_state`:
+    finite numbers, no booleans, strings or nulls for numbers).
+    """
+    from recospec import safeio
+
     path = Path(path)
     try:
-        size = path.stat().st_size
-    except OSError as exc:
-        raise TrajectoryError(f"expected a readable trajectory file, found {exc.strerror}: {path}") from None
-    if size > MAX_BYTES:
-        raise TrajectoryError(f"expected a trajectory of at most {MAX_BYTES} bytes, found {size}")
-    if path.suffix == ".npz":
-        traj = _read_npz(path)
-    else:
-        traj = _read_jsonl(path)
+        if path.suffix == ".npz":
+            from recospec.safeio.npz import load_npz
+
+            traj = _read_npz(path, load_npz(path, limit=MAX_BYTES, member_limit=MAX_BYTES,
+                                            total_limit=MAX_BYTES, what="trajectory"))
+        else:
+            traj = _read_jsonl(path, safeio.read_bytes(path, limit=MAX_BYTES, what="trajectory"))
+    except (safeio.FileReadError, safeio.JSONInputError, StateError) as exc:
+        raise TrajectoryError(str(exc)) from None
     if len(traj.states) < 2:
         raise TrajectoryError(
             f"expected at least two states (a trigger and one step), found {len(traj.states)} in {path}"
@@ -64,33 +72,31 @@ def read_trajectory(path: str | Path) -> Trajectory:
     return traj
 
 
-def _read_jsonl(path: Path) -> Trajectory:
-    try:
-        text = path.read_bytes().decode("utf-8")
-    except UnicodeDecodeError as exc:
-        raise TrajectoryError(f"{path}: expected UTF-8 text, found byte 0x{exc.object[exc.start]:02x}") from None
+def _read_jsonl(path: Path, data: bytes) -> Trajectory:
+    from recospec import safeio
+
+    text = safeio.decode_utf8(data, f"trajectory {path}")
     states, actions = [], []
     meta: dict = {}
-    for lineno, line in enumerate(text.splitlines(), 1):
+    for lineno, line in enumerate(text.split("\n"), 1):
         if not line.strip():
             continue
-        try:
-            obj = json.loads(line, parse_constant=_reject_constant)
-        except ValueError as exc:
-            raise TrajectoryError(f"{path}:{lineno}: expected a JSON state object, found {exc}") from None
+        where = f"{path}:{lineno}"
+        obj = safeio.loads_json(line, what=where)
         if not isinstance(obj, dict):
-            raise TrajectoryError(f"{path}:{lineno}: expected a JSON object, found {type(obj).__name__}")
+            raise TrajectoryError(f"{where}: expected a JSON object, found {type(obj).__name__}")
         if "meta" in obj and not states and not meta:
-            meta = _meta(obj, f"{path}:{lineno}")
+            meta = _meta(obj, where)
             continue
         unknown = set(obj) - set(CHANNELS) - {"action", "t"}
         if unknown:
             raise TrajectoryError(
-                f"{path}:{lineno}: expected keys {', '.join(CHANNELS)}, action, found {', '.join(sorted(unknown))}"
+                f"{where}: expected keys {', '.join(CHANNELS)}, action, found "
+                f"{', '.join(sorted(map(str, unknown))[:5])}"
             )
-        states.append({k: obj[k] for k in CHANNELS if k in obj})
+        states.append(check_state({k: obj[k] for k in CHANNELS if k in obj}, where))
         action = obj.get("action")
-        actions.append(None if action is None else _action(action, f"{path}:{lineno}"))
+        actions.append(None if action is None else _action(action, where))
     return Trajectory(tuple(states), tuple(actions[:-1]) if actions else (), meta)
 
 
@@ -98,73 +104,74 @@ def _meta(obj: dict, where: str) -> dict:
     """The ``{"meta": {...}}`` line: one key, an object; ``recovering`` a bool if given."""
     if set(obj) != {"meta"} or not isinstance(obj["meta"], dict):
         raise TrajectoryError(f"{where}: expected a first line {{\"meta\": {{...}}}} and nothing "
-                              f"else, found keys {', '.join(sorted(map(str, obj)))}")
+                              f"else, found keys {', '.join(sorted(map(str, obj))[:5])}")
     meta = obj["meta"]
     if "recovering" in meta and not isinstance(meta["recovering"], bool):
         raise TrajectoryError(f"{where}: expected meta.recovering true or false, found "
-                              f"{meta['recovering']!r}")
+                              f"{str(meta['recovering'])[:40]!r}")
     return meta
 
 
-def _reject_constant(name: str):
-    raise ValueError(f"non-finite number {name}")
-
-
 def _action(value, where: str) -> np.ndarray:
-    try:
-        arr = np.asarray(value, dtype=np.float64)
-    except (TypeError, ValueError):
-        raise TrajectoryError(f"{where}: expected the action as a list of numbers") from None
+    if not isinstance(value, list) or not all(
+            type(v) in (int, float) and abs(v) < 1.8e308 and v == v for v in value):
+        raise TrajectoryError(f"{where}: expected the action as a flat list of finite numbers")
+    arr = np.asarray(value, dtype=np.float64)
     if arr.ndim != 1 or not np.all(np.isfinite(arr)):
         raise TrajectoryError(f"{where}: expected the action as a flat list of finite numbers")
     return arr
 
 
-def _read_npz(path: Path) -> Trajectory:
-    try:
-        with np.load(path, allow_pickle=False) as data:
-            arrays = {k: np.asarray(data[k]) for k in data.files}
-    except (OSError, ValueError, zipfile.BadZipFile) as exc:
-        raise TrajectoryError(f"{path}: expected an .npz archive of arrays, found {exc}") from None
+def _read_npz(path: Path, arrays: dict) -> Trajectory:
+    from recospec import safeio
+
     meta: dict = {}
     if "meta" in arrays:
         raw = arrays.pop("meta")
         if raw.ndim != 0 or raw.dtype.kind != "U":
             raise TrajectoryError(f"{path}: expected meta as a 0-d string array of JSON, found "
                                   f"dtype {raw.dtype} shape {raw.shape}")
-        try:
-            meta = _meta({"meta": json.loads(str(raw), parse_constant=_reject_constant)},
-                         f"{path}: meta")
-        except ValueError as exc:
-            raise TrajectoryError(f"{path}: expected meta as JSON, found {exc}") from None
-    lengths = {k: len(v) for k, v in arrays.items() if k != "action" and v.ndim >= 1}
+        meta = _meta({"meta": safeio.loads_json(str(raw), what=f"{path}: meta")}, f"{path}: meta")
+    for key, arr in arrays.items():
+        parts = key.split("/")
+        if key == "action":
+            continue
+        if parts[0] not in CHANNELS or len(parts) not in (2, 3) or not all(parts):
+            raise TrajectoryError(f"{path}: expected array names like pos/<entity>, found "
+                                  f"{key[:80]!r}")
+        want = 2 if parts[0] == "pos" else 1
+        if arr.ndim != want or (want == 2 and arr.shape[1] != 3):
+            raise TrajectoryError(f"{path}: expected {key[:80]} of shape "
+                                  f"{'(T+1, 3)' if want == 2 else '(T+1,)'}, found {arr.shape}")
+        kinds = "biuf" if parts[0] == "contact" else "iuf"
+        if arr.dtype.kind not in kinds or (arr.dtype.kind == "f" and not np.all(np.isfinite(arr))):
+            raise TrajectoryError(f"{path}: expected finite numbers in {key[:80]}, found dtype "
+                                  f"{arr.dtype}{' with non-finite values' if arr.dtype.kind == 'f' else ''}")
+    lengths = {k: len(v) for k, v in arrays.items() if k != "action"}
     if not lengths:
         raise TrajectoryError(f"{path}: expected arrays named pos/<entity> ..., found none")
     n = min(lengths.values())
     if len(set(lengths.values())) != 1:
         raise TrajectoryError(f"{path}: expected every state array to have the same length, found {sorted(set(lengths.values()))}")
+    columns = {k: v.tolist() for k, v in arrays.items() if k != "action"}
     states = []
     for t in range(n):
         state: dict = {}
-        for key, arr in arrays.items():
-            if key == "action":
-                continue
+        for key, column in columns.items():
             parts = key.split("/")
-            if parts[0] not in CHANNELS or len(parts) not in (2, 3):
-                raise TrajectoryError(f"{path}: expected array names like pos/<entity>, found {key!r}")
             table = state.setdefault(parts[0], {})
-            value = arr[t].tolist()
             if len(parts) == 2:
-                table[parts[1]] = value
+                table[parts[1]] = column[t]
             else:
-                table.setdefault(parts[1], {})[parts[2]] = value
+                table.setdefault(parts[1], {})[parts[2]] = column[t]
         states.append(state)
     actions: list = [None] * (n - 1)
     if "action" in arrays:
         act = arrays["action"]
-        if act.ndim != 2 or len(act) not in (n - 1, n):
-            raise TrajectoryError(f"{path}: expected action of shape (T, A) with T = {n - 1}, found {act.shape}")
-        actions = [_action(a, f"{path}: action[{i}]") for i, a in enumerate(act[: n - 1])]
+        if act.ndim != 2 or len(act) not in (n - 1, n) or act.dtype.kind not in "iuf":
+            raise TrajectoryError(f"{path}: expected action of shape (T, A) with T = {n - 1}, found "
+                                  f"{act.shape} of {act.dtype}")
+        actions = [_action(a, f"{path}: action[{i}]") for i, a in enumerate(act[: n - 1].tolist())]
     return Trajectory(tuple(states), tuple(actions), meta)
 
 

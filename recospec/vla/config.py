@@ -20,7 +20,6 @@ from __future__ import annotations
 
 import math
 import os
-import stat
 import tomllib
 import urllib.parse
 from dataclasses import dataclass, field
@@ -143,26 +142,13 @@ def from_url(target: str) -> ServerConfig:
 
 
 def _read_small(path: Path) -> bytes:
-    """A regular file of at most MAX_FILE_BYTES, opened without blocking on a FIFO."""
+    """A regular file of at most MAX_FILE_BYTES (recospec.safeio: a FIFO is never waited on)."""
+    from recospec import safeio
+
     try:
-        fd = os.open(path, os.O_RDONLY | getattr(os, "O_NONBLOCK", 0))
-    except OSError as exc:
-        raise VLAConfigError(f"expected a readable server file {path}, found {exc.strerror}") from None
-    try:
-        info = os.fstat(fd)
-        if not stat.S_ISREG(info.st_mode):
-            raise VLAConfigError(f"expected a regular server file, found {path} is not one")
-        if info.st_size > MAX_FILE_BYTES:
-            raise VLAConfigError(f"expected a server file of at most {MAX_FILE_BYTES} bytes, "
-                                 f"found {path} of {info.st_size}")
-        with os.fdopen(fd, "rb", closefd=False) as fh:
-            data = fh.read(MAX_FILE_BYTES + 1)
-    finally:
-        os.close(fd)
-    if len(data) > MAX_FILE_BYTES:
-        raise VLAConfigError(f"expected a server file of at most {MAX_FILE_BYTES} bytes, "
-                             f"found {path} larger")
-    return data
+        return safeio.read_bytes(path, limit=MAX_FILE_BYTES, what="server file")
+    except safeio.FileReadError as exc:
+        raise VLAConfigError(str(exc)) from None
 
 
 def load(target: str) -> ServerConfig:

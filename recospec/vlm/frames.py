@@ -21,6 +21,7 @@ from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import Any
 
+from recospec import safeio
 from recospec.errors import UsageError
 
 DEFAULT_FRAMES = 5  # the paper's history length
@@ -153,22 +154,25 @@ def decode_png(data: bytes) -> Any:
         raise UsageError(f"expected a PNG image, found data Pillow cannot read ({exc})") from None
 
 
+MAX_FRAME_BYTES = 64 * 1024 * 1024
+
+
 def load_frames(folder: str | Path, last: int = DEFAULT_FRAMES) -> list[Any]:
     """The last ``last`` PNG files of a folder, in file-name order (name them so it is time)."""
     path = Path(folder)
     if not path.is_dir():
         raise UsageError(f"expected a folder of PNG frames, found no folder {str(path)!r}")
-    files = sorted(p for p in path.iterdir() if p.suffix.lower() == ".png" and p.is_file())
+    files = sorted(p for p in path.iterdir() if p.suffix.lower() == ".png")
     if not files:
         raise UsageError(f"expected PNG frames (*.png) in {str(path)!r}, found none")
     frames = []
     for file in files[-last:]:
         try:
-            frames.append(decode_png(file.read_bytes()))
+            frames.append(decode_png(safeio.read_bytes(file, limit=MAX_FRAME_BYTES, what="frame")))
         except UsageError as exc:
             raise UsageError(f"{file}: {exc}") from None
-        except OSError as exc:
-            raise UsageError(f"expected a readable frame, found {exc.strerror or exc}: {file}") from None
+        except safeio.FileReadError as exc:
+            raise UsageError(str(exc)) from None
     return frames
 
 

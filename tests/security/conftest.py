@@ -46,7 +46,7 @@ def cli_proc(*argv, timeout: float = 60, env: dict | None = None, cwd=None):
     """
     full_env = {**os.environ, **(env or {})}
     return subprocess.run([sys.executable, "-m", "recospec", *map(str, argv)], capture_output=True,
-                          text=True, timeout=timeout, env=full_env, cwd=cwd or ROOT)
+                          text=True, timeout=timeout, env=full_env, cwd=cwd)
 
 
 def one_error_line(err: str) -> str:

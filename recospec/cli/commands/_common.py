@@ -14,6 +14,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+from recospec import safeio
 from recospec.compiler.algorithm import check
 from recospec.compiler.plan import CheckResult
 from recospec.descriptor.reading import read_descriptor_lines
@@ -26,16 +27,35 @@ from recospec.reward.settle import settle
 MAX_INPUT_BYTES = 64 * 1024 * 1024  # a JSON Lines file may hold many descriptors
 
 
+MAX_JSON_FILE_BYTES = 16 * 1024 * 1024  # a trigger state or another small JSON input
+
+
 def load_json_file(path: str, what: str) -> Any:
-    """A small JSON input (trigger state, ...); raises RecoError with a clear message."""
+    """A small JSON input (trigger state, ...), read safely and parsed strictly (finite numbers,
+    bounded nesting, unique keys); raises RecoError with a clear message."""
+    from recospec import safeio
+
     try:
-        data = sys.stdin.buffer.read() if path == "-" else Path(path).read_bytes()
-    except OSError as exc:
-        raise RecoError(f"expected a readable {what} file, found {exc.strerror or exc}: {path}") from None
+        if path == "-":
+            data = safeio.read_stdin(MAX_JSON_FILE_BYTES, what)
+        else:
+            data = safeio.read_bytes(path, limit=MAX_JSON_FILE_BYTES, what=f"{what} file")
+        return safeio.loads_json(data, what=f"{what} {path}")
+    except (safeio.FileReadError, safeio.JSONInputError) as exc:
+        raise RecoError(str(exc)) from None
+
+
+def load_state_file(path: str) -> dict:
+    """A trigger state file: :func:`load_json_file`, then checked as a state (finite numbers,
+    no booleans or strings for numbers; recospec.engine.state.check_state)."""
+    from recospec.engine.state import check_state
+    from recospec.errors import StateError
+
+    state = load_json_file(path, "trigger state")
     try:
-        return json.loads(data.decode("utf-8"))
-    except (UnicodeDecodeError, ValueError) as exc:
-        raise RecoError(f"expected {what} as JSON in {path}, found invalid JSON ({exc})") from None
+        return check_state(state, f"trigger state {path}")
+    except StateError as exc:
+        raise RecoError(str(exc)) from None
 
 
 @dataclass
@@ -81,7 +101,7 @@ class Session:
         )
         if getattr(args, "trigger", None):
             try:
-                session.trigger = load_json_file(args.trigger, "trigger state")
+                session.trigger = load_state_file(args.trigger)
             except RecoError as exc:
                 raise UsageError(str(exc)) from None
         return session
@@ -93,19 +113,14 @@ class Session:
         for path in paths:
             try:
                 if path == "-":
-                    data = sys.stdin.buffer.read(MAX_INPUT_BYTES + 1)
+                    data = safeio.read_stdin(MAX_INPUT_BYTES, "descriptors")
                 else:
-                    p = Path(path)
-                    if not p.is_file():
-                        raise UsageError(f"expected a descriptor file, found no file {path!r}")
-                    with p.open("rb") as fh:
-                        data = fh.read(MAX_INPUT_BYTES + 1)
-            except OSError as exc:
-                raise UsageError(
-                    f"expected a readable file, found {exc.strerror or exc}: {path}") from None
-            if len(data) > MAX_INPUT_BYTES:
-                yield path, None, _oversized()
-                continue
+                    data = safeio.read_bytes(path, limit=MAX_INPUT_BYTES, what="descriptor file")
+            except safeio.FileReadError as exc:
+                if exc.reason == "too_large":
+                    yield path, None, _oversized()
+                    continue
+                raise UsageError(str(exc)) from None
             for record in read_descriptor_lines(data):
                 yield path, record.line, record
 

@@ -45,8 +45,11 @@ _MAX_NUMBER_CHARS = 400  # longer numerals are refused unread (a float has at mo
 class FileReadError(RecoError):
     """A file that cannot or may not be read: missing, not a regular file, too large, untrusted."""
 
-    def __init__(self, message: str, path: str | os.PathLike | None = None):
+    def __init__(self, message: str, path: str | os.PathLike | None = None, reason: str = "io"):
         self.path = None if path is None else str(path)
+        #: "io" (missing, unreadable), "special" (not a regular file), "too_large",
+        #: "untrusted" (UntrustedFileError), "encoding"
+        self.reason = reason
         super().__init__(message)
 
 
@@ -94,17 +97,18 @@ def open_regular(path: str | os.PathLike, *, what: str = "file", private: bool =
     except OSError as exc:
         if private and exc.errno == errno.ELOOP:
             raise UntrustedFileError(f"expected {what} to be a regular file of yours, found a "
-                                     f"symbolic link: {path}", path) from None
+                                     f"symbolic link: {path}", path, "untrusted") from None
         raise FileReadError(f"expected a readable {what}, found {_why(exc)}: {path}", path) from None
     try:
         st = os.fstat(fd)
         if not stat.S_ISREG(st.st_mode):
             raise FileReadError(f"expected {what} to be a regular file, found {_kind(st.st_mode)}: "
-                                f"{path}", path)
+                                f"{path}", path, "special")
         if private:
             reason = untrusted_reason(st)
             if reason:
-                raise UntrustedFileError(f"refusing {what} {path}: it is {reason}", path)
+                raise UntrustedFileError(f"refusing {what} {path}: it is {reason}", path,
+                                         "untrusted")
         return fd
     except BaseException:
         os.close(fd)
@@ -131,7 +135,7 @@ def read_bytes(path: str | os.PathLike, *, limit: int, what: str = "file",
         size = os.fstat(fd).st_size
         if size > limit:
             raise FileReadError(f"expected {what} of at most {limit} bytes, found {size}: {path}",
-                                path)
+                                path, "too_large")
         try:
             data = read_fd(fd, limit)
         except OSError as exc:
@@ -140,7 +144,8 @@ def read_bytes(path: str | os.PathLike, *, limit: int, what: str = "file",
     finally:
         os.close(fd)
     if len(data) > limit:
-        raise FileReadError(f"expected {what} of at most {limit} bytes, found more: {path}", path)
+        raise FileReadError(f"expected {what} of at most {limit} bytes, found more: {path}", path,
+                            "too_large")
     return data
 
 
@@ -156,13 +161,14 @@ def decode_utf8(data: bytes, where: str) -> str:
     except UnicodeDecodeError as exc:
         line = data[: exc.start].count(b"\n") + 1
         raise FileReadError(f"expected UTF-8 text in {where}, found byte 0x{data[exc.start]:02x} "
-                            f"on line {line}") from None
+                            f"on line {line}", None, "encoding") from None
 
 
 def read_stdin(limit: int, what: str = "input") -> bytes:
     data = sys.stdin.buffer.read(limit + 1)
     if len(data) > limit:
-        raise FileReadError(f"expected {what} of at most {limit} bytes on standard input, found more")
+        raise FileReadError(f"expected {what} of at most {limit} bytes on standard input, found "
+                            "more", None, "too_large")
     return data
 
 
@@ -180,13 +186,14 @@ def check_folder(path: str | os.PathLike, what: str = "folder") -> None:
                             path)
     reason = untrusted_reason(st)
     if reason:
-        raise UntrustedFileError(f"refusing {what} {path}: it is {reason}", path)
+        raise UntrustedFileError(f"refusing {what} {path}: it is {reason}", path, "untrusted")
 
 
 # ---- writing ------------------------------------------------------------------------------------
 
 
-def _umask() -> int:
+def umask() -> int:
+    """The process umask (read once, restored at once)."""
     global _UMASK
     if _UMASK is None:
         old = os.umask(0o077)
@@ -217,7 +224,7 @@ def write_atomic(path: str | os.PathLike, data: bytes | str, *, mode: int = 0o66
             view = memoryview(data)
             while view:
                 view = view[os.write(fd, view):]
-            os.fchmod(fd, mode & ~_umask())
+            os.fchmod(fd, mode & ~umask())
             os.fsync(fd)
         finally:
             os.close(fd)
@@ -274,13 +281,13 @@ class _Refused(ValueError):
 
 
 def _constant(name: str):
-    raise _Refused(f"{name}, which is not a finite number")
+    raise _Refused(f"{name}, a non-finite number")
 
 
 def _float(text: str) -> float:
     value = float(text)
     if not math.isfinite(value):
-        raise _Refused(f"{text[:40]}, which overflows a float")
+        raise _Refused(f"{text[:40]}, which overflows a float (a non-finite number)")
     return value
 
 
