@@ -3,14 +3,11 @@
 At deployment the actor sees only the base policy's latent (the paper's asymmetric design); the
 critic's simulator state is not needed, so :meth:`ResidualActor.act` feeds zeros in its place
 (the actor's features extractor never reads it; tests/train check that it does not matter).
-Observations are normalized with the training run's frozen VecNormalize statistics.
+Observations are normalized with the training run's frozen VecNormalize statistics
+(``vecnormalize.json``). Nothing is unpickled (recospec/train/safe_models.py).
 """
 
 from __future__ import annotations
-
-import pickle
-import zipfile
-from pathlib import Path
 
 import numpy as np
 
@@ -44,21 +41,34 @@ class ResidualActor:
 
     @classmethod
     def from_entry(cls, entry: Entry, *, device: str = "cpu") -> ResidualActor:
+        """The entry's actor, rebuilt from recospec's own policy classes and filled with the
+        weights of ``model.zip`` (read with ``torch.load(weights_only=True)``; the zip's
+        pickled members are never read) and the statistics of ``vecnormalize.json``."""
+        from recospec.errors import RecoError
+        from recospec.train import safe_models
+
         model_path = entry.path / "model.zip"
         learner = entry.meta.get("learner")
+        net_arch = (entry.meta.get("hyperparameters") or {}).get("net_arch")
         if learner not in LEARNERS or not model_path.is_file():
             raise LibraryError(f"expected model.zip and a learner in {sorted(LEARNERS)} in "
                                f"{entry.path}, found {learner!r}")
+        if not isinstance(net_arch, list) or not all(type(w) is int and w > 0 for w in net_arch):
+            raise LibraryError(f"expected hyperparameters.net_arch as a list of widths in "
+                               f"{entry.path / 'meta.json'}, found {str(net_arch)[:60]!r}")
         from recospec.train.residual import DEFAULT_SCALE, ResidualScales
 
+        private = not entry.trusted
         try:
-            model = learner_class(learner).load(model_path, device=device)
-            normalizer = load_normalizer(entry.path / "vecnormalize.pkl")
-        except (OSError, EOFError, ValueError, KeyError, AttributeError, zipfile.BadZipFile,
-                pickle.UnpicklingError) as exc:
-            raise LibraryError(f"expected a readable model.zip and vecnormalize.pkl in "
-                               f"{entry.path}, found {type(exc).__name__}: {exc}; retrain the "
-                               "entry") from None
+            safe_models.refuse_legacy(entry.path, ("vecnormalize",)
+                                      if (entry.path / safe_models.NORMALIZER).is_file() else ())
+            model = safe_models.load_policy(model_path, learner, net_arch, device=device,
+                                            private=private)
+            normalizer = safe_models.load_normalizer(entry.path / safe_models.NORMALIZER,
+                                                     private=private)
+        except RecoError as exc:
+            raise LibraryError(f"expected a readable model.zip and {safe_models.NORMALIZER} in "
+                               f"{entry.path}, found: {exc}; retrain the entry") from None
         sc = entry.meta.get("residual_scales") or {}
         # every entry records its scales; 2.0 was the gripper default before 0.5
         scales = ResidualScales.for_space(model.action_space, float(sc.get("xyz", DEFAULT_SCALE)),
@@ -76,16 +86,6 @@ class ResidualActor:
             obs = self.normalizer.normalize_obs(obs)
         action, _ = self.model.predict(obs, deterministic=True)
         return np.clip(np.asarray(action, dtype=np.float64), -1.0, 1.0)
-
-
-def load_normalizer(path: Path):
-    """The frozen VecNormalize of a run (unpickled without its venv: only its statistics)."""
-    if not path.is_file():
-        return None
-    with open(path, "rb") as f:
-        norm = pickle.load(f)
-    norm.training = False
-    return norm
 
 
 def load_actor(library: PolicyLibrary, key: EntryKey, spec, *, device: str = "cpu") -> ResidualActor:

@@ -1,28 +1,31 @@
-"""Checkpoints that survive a kill: written whole into a temporary folder, then renamed.
+"""Checkpoints that survive a kill: written whole into a private temporary folder, then renamed.
 
-A checkpoint folder ``ckpt-<steps>`` holds the SB3 model (``model.zip``), the VecNormalize
-statistics (``vecnormalize.pkl``), SAC's replay buffer (``replay_buffer.pkl``), the RNG states
-(``rng.pkl``) and, written last, ``checkpoint.json`` (step count, seed, episodes). The folder
-is assembled as ``.tmp-ckpt-<steps>`` and renamed into place, one atomic ``rename`` on POSIX, so
-a run killed at any instant leaves either the previous checkpoints or the new one complete,
-never a half-written one. :func:`latest` ignores folders without ``checkpoint.json``.
+A checkpoint folder ``ckpt-<steps>`` holds the SB3 model (``model.zip``, of which only the
+weights are ever read back), the VecNormalize statistics (``vecnormalize.json``), SAC's replay
+buffer (``replay_buffer.npz``), the RNG states (``rng.json``) and, written last,
+``checkpoint.json`` (step count, seed, episodes). Nothing in it is a pickle
+(recospec/train/safe_models.py). The folder is assembled in a fresh ``mkdtemp`` folder (random
+name, mode 0700: nobody can plant a file or a link in it) and renamed into place, one atomic
+``rename`` on POSIX, so a run killed at any instant leaves either the previous checkpoints or
+the new one complete, never a half-written one. :func:`latest` ignores folders without
+``checkpoint.json``.
 """
 
 from __future__ import annotations
 
-import json
 import os
-import pickle
-import random
 import shutil
+import tempfile
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-import numpy as np
+from recospec import safeio
+from recospec.train import safe_models
 
 KEEP = 2
 MARKER = "checkpoint.json"
+MAX_MARKER_BYTES = 16 * 1024 * 1024
 
 
 @dataclass(frozen=True)
@@ -37,75 +40,74 @@ class Checkpoint:
 
     @property
     def vecnormalize(self) -> Path:
-        return self.path / "vecnormalize.pkl"
+        return self.path / safe_models.NORMALIZER
 
     @property
     def replay_buffer(self) -> Path:
-        return self.path / "replay_buffer.pkl"
+        return self.path / safe_models.REPLAY
 
-
-def rng_state() -> dict[str, Any]:
-    import torch
-
-    return {"python": random.getstate(), "numpy": np.random.get_state(),
-            "torch": torch.get_rng_state()}
-
-
-def restore_rng(state: dict[str, Any]) -> None:
-    import torch
-
-    random.setstate(state["python"])
-    np.random.set_state(state["numpy"])
-    torch.set_rng_state(state["torch"])
+    @property
+    def rng(self) -> Path:
+        return self.path / safe_models.RNG
 
 
 def write_json_atomic(path: Path, data: Any) -> None:
-    """Write JSON next to ``path`` and rename it over: readers never see half a file."""
-    tmp = path.with_name(f".{path.name}.tmp-{os.getpid()}")
-    tmp.write_text(json.dumps(data, indent=2, sort_keys=True, default=str) + "\n")
-    os.replace(tmp, path)
+    """Write JSON over ``path`` through an exclusive, fsynced temporary: readers never see half
+    a file, and no planted link is ever written through. NaN and infinity are refused."""
+    safeio.write_atomic(path, safeio.dumps_json(data, indent=2, sort_keys=True, default=str)
+                        + "\n")
 
 
 def save(folder: Path, model, venv, steps: int, meta: dict[str, Any]) -> Checkpoint:
     """Save a complete checkpoint under ``folder`` and prune all but the newest ``KEEP``."""
     folder.mkdir(parents=True, exist_ok=True)
     name = f"ckpt-{steps:010d}"
-    tmp = folder / f".tmp-{name}-{os.getpid()}"
-    if tmp.exists():
-        shutil.rmtree(tmp)
-    tmp.mkdir()
-    model.save(tmp / "model.zip")
-    if venv is not None and hasattr(venv, "obs_rms"):
-        venv.save(str(tmp / "vecnormalize.pkl"))
-    if hasattr(model, "replay_buffer") and model.replay_buffer is not None:
-        model.save_replay_buffer(tmp / "replay_buffer.pkl")
-    with open(tmp / "rng.pkl", "wb") as f:
-        pickle.dump(rng_state(), f)
-    full = {**meta, "steps": int(steps)}
-    (tmp / MARKER).write_text(json.dumps(full, indent=2, sort_keys=True, default=str) + "\n")
-    final = folder / name
-    if final.exists():
-        shutil.rmtree(final)
-    os.rename(tmp, final)
+    tmp = Path(tempfile.mkdtemp(prefix=f".tmp-{name}-", dir=folder))
+    try:
+        safe_models.save_model(model, tmp / "model.zip")
+        if venv is not None and hasattr(venv, "obs_rms"):
+            safe_models.save_normalizer(venv, tmp / safe_models.NORMALIZER)
+        if getattr(model, "replay_buffer", None) is not None:
+            safe_models.save_replay_buffer(model, tmp / safe_models.REPLAY)
+        safe_models.save_rng(tmp / safe_models.RNG)
+        full = {**meta, "steps": int(steps)}
+        write_json_atomic(tmp / MARKER, full)
+        os.chmod(tmp, 0o755 & ~safeio.umask())
+        final = folder / name
+        if final.is_symlink() or final.is_file():
+            final.unlink()
+        elif final.exists():
+            shutil.rmtree(final)
+        os.rename(tmp, final)
+    except BaseException:
+        shutil.rmtree(tmp, ignore_errors=True)
+        raise
     for old in all_checkpoints(folder)[:-KEEP]:
         shutil.rmtree(old.path, ignore_errors=True)
     return Checkpoint(final, int(steps), full)
 
 
 def all_checkpoints(folder: Path) -> list[Checkpoint]:
-    """Complete checkpoints under ``folder``, oldest first."""
+    """Complete checkpoints under ``folder``, oldest first (unreadable markers are skipped)."""
+    from recospec.train.library import trust_from_env
+
     found = []
     if not folder.is_dir():
         return found
+    private = not trust_from_env()
     for path in folder.iterdir():
         marker = path / MARKER
-        if not path.name.startswith("ckpt-") or not marker.is_file():
+        if not path.name.startswith("ckpt-") or path.is_symlink():
             continue
         try:
-            meta = json.loads(marker.read_text())
-        except (OSError, ValueError):
+            meta = safeio.read_json(marker, limit=MAX_MARKER_BYTES, what="checkpoint marker",
+                                    private=private)
+            steps = meta.get("steps", 0) if isinstance(meta, dict) else None
+            if type(steps) is not int or steps < 0:
+                continue
+        except (safeio.FileReadError, safeio.JSONInputError):
             continue
-        found.append(Checkpoint(path, int(meta.get("steps", 0)), meta))
+        found.append(Checkpoint(path, steps, meta))
     return sorted(found, key=lambda c: c.steps)
 
 
@@ -114,8 +116,6 @@ def latest(folder: Path) -> Checkpoint | None:
     return found[-1] if found else None
 
 
-def load_rng(ckpt: Checkpoint) -> None:
-    path = ckpt.path / "rng.pkl"
-    if path.is_file():
-        with open(path, "rb") as f:
-            restore_rng(pickle.load(f))
+def load_rng(ckpt: Checkpoint, *, private: bool = True) -> None:
+    if ckpt.rng.is_file():
+        safe_models.load_rng(ckpt.rng, private=private)

@@ -1,7 +1,7 @@
 """The policy library on disk: one folder per (task, failure, variant, seed).
 
 ``<root>/<task>/<failure>/<variant>/seed-<seed>/`` holds the frozen residual actor
-(``model.zip`` and ``vecnormalize.pkl``), the training checkpoints (``checkpoints/``), the
+(``model.zip`` and ``vecnormalize.json``), the training checkpoints (``checkpoints/``), the
 TensorBoard logs (``tb/``) and ``meta.json``, written last and atomically: an entry without
 ``meta.json`` is a run in progress (or an interrupted one, resumable with ``--resume``).
 
@@ -10,21 +10,36 @@ the compiled reward's, the descriptor, the learner and its hyperparameters, the 
 residual scales and the evaluation results. :meth:`PolicyLibrary.load` refuses an entry whose
 fingerprints do not match the spec it is loaded against (:class:`FingerprintMismatch`): a
 policy trained on another reward is not a recovery policy for this one.
+
+**Whose entries are read** (docs/security.md): an entry is read only when it and every folder
+from the library's root down to it belong to the user and are writable by no one else, and
+its files are opened without following a final symlink and checked on the open descriptor
+(recospec.safeio). A library from someone else is refused unless trusted explicitly:
+``--trust-library`` or ``RECOSPEC_TRUST_LIBRARY=1``. Even then nothing in it is unpickled
+(recospec/train/safe_models.py).
 """
 
 from __future__ import annotations
 
-import json
+import math
+import os
 from collections.abc import Iterator
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+from recospec import safeio
 from recospec.errors import RecoError
 from recospec.train.checkpoint import write_json_atomic
 from recospec.train.config import EntryKey
 
 META = "meta.json"
+META_MAX_BYTES = 16 * 1024 * 1024
+TRUST_ENV = "RECOSPEC_TRUST_LIBRARY"
+
+
+def trust_from_env() -> bool:
+    return os.environ.get(TRUST_ENV, "").strip().lower() in ("1", "true", "yes")
 
 
 class LibraryError(RecoError):
@@ -35,11 +50,54 @@ class FingerprintMismatch(LibraryError):
     """An entry trained on a different spec or reward than the one it is loaded against."""
 
 
+class UntrustedEntry(LibraryError):
+    """An entry another user owns or may write, read without ``--trust-library``."""
+
+
+# meta.json fields recospec reads, and the types they must have (others are kept as written)
+_FIELD_TYPES = {
+    "task": str, "failure": str, "variant": str, "learner": str, "spec_fingerprint": str,
+    "reward_fingerprint": str, "base_policy": str, "preset": str, "evaluation": dict,
+    "residual_scales": dict, "hyperparameters": dict, "descriptor": dict,
+}
+
+
+def _check_meta(meta, where: Path) -> dict:
+    if not isinstance(meta, dict):
+        raise LibraryError(f"expected {META} in {where} to hold an object, found "
+                           f"{type(meta).__name__}")
+    for name, kind in _FIELD_TYPES.items():
+        if name in meta and not isinstance(meta[name], kind):
+            raise LibraryError(f"expected {META} field {name!r} in {where} to be a "
+                               f"{kind.__name__}, found {type(meta[name]).__name__}")
+    for name in ("seed", "steps", "episode_steps"):
+        value = meta.get(name, 0)
+        if type(value) is not int or (name != "seed" and value < 0):
+            raise LibraryError(f"expected {META} field {name!r} in {where} to be a "
+                               f"{'non-negative ' if name != 'seed' else ''}integer, found "
+                               f"{str(value)[:40]!r}")
+    if "reward_gamma" in meta:
+        gamma = meta["reward_gamma"]
+        if type(gamma) not in (int, float) or not 0.0 <= gamma <= 1.0:
+            raise LibraryError(f"expected {META} field 'reward_gamma' in {where} in [0, 1], "
+                               f"found {str(gamma)[:40]!r}")
+    for name, value in (meta.get("residual_scales") or {}).items():
+        if type(value) not in (int, float) or not math.isfinite(value) or value <= 0:
+            raise LibraryError(f"expected residual_scales.{name} in {where} to be a positive "
+                               f"number, found {str(value)[:40]!r}")
+    for name, value in (meta.get("evaluation") or {}).items():
+        if not isinstance(value, dict):
+            raise LibraryError(f"expected evaluation {str(name)[:40]!r} in {where} to be an "
+                               "object")
+    return meta
+
+
 @dataclass(frozen=True)
 class Entry:
     key: EntryKey
     path: Path
     meta: dict[str, Any]
+    trusted: bool = False  # read under --trust-library: ownership checks were waived
 
     @property
     def learner(self) -> str:
@@ -53,8 +111,30 @@ class Entry:
 class PolicyLibrary:
     """Entries under ``root``, indexed by :class:`~recospec.train.config.EntryKey`."""
 
-    def __init__(self, root: str | Path):
+    def __init__(self, root: str | Path, *, trust: bool | None = None):
         self.root = Path(root)
+        self.trust = trust_from_env() if trust is None else bool(trust)
+
+    def check_trusted(self, path: Path) -> None:
+        """Refuse ``path`` unless it and every folder from the root down to it are the user's
+        own and writable by no one else (skipped under ``--trust-library``)."""
+        if self.trust:
+            return
+        try:
+            rel = path.relative_to(self.root)
+        except ValueError:
+            rel = Path(path.name)
+        folder = self.root
+        try:
+            safeio.check_folder(folder, "library folder")
+            for part in rel.parts:
+                folder = folder / part
+                safeio.check_folder(folder, "library folder")
+        except safeio.UntrustedFileError as exc:
+            raise UntrustedEntry(f"{exc}; pass --trust-library (or set {TRUST_ENV}=1) to read "
+                                 "a library you trust that someone else wrote") from None
+        except safeio.FileReadError as exc:
+            raise LibraryError(str(exc)) from None
 
     def path(self, key: EntryKey) -> Path:
         return self.root / key.relpath()
@@ -125,12 +205,25 @@ class PolicyLibrary:
         return self._read(path)
 
     def _read(self, path: Path) -> Entry:
+        self.check_trusted(path)
         try:
-            meta = json.loads((path / META).read_text())
-            key = EntryKey(meta["task"], meta["failure"], meta["variant"], int(meta["seed"]))
-        except (OSError, ValueError, KeyError, TypeError) as exc:
-            raise LibraryError(f"expected a readable {META} in {path}, found {exc}") from None
-        return Entry(key, path, meta)
+            meta = safeio.read_json(path / META, limit=META_MAX_BYTES, what=META,
+                                    private=not self.trust)
+        except safeio.UntrustedFileError as exc:
+            raise UntrustedEntry(f"{exc}; pass --trust-library (or set {TRUST_ENV}=1) to read "
+                                 "a library you trust that someone else wrote") from None
+        except (safeio.FileReadError, safeio.JSONInputError) as exc:
+            raise LibraryError(f"expected a readable {META} in {path}, found: {exc}") from None
+        _check_meta(meta, path)
+        try:
+            key = EntryKey(meta["task"], meta["failure"], meta["variant"], meta["seed"])
+        except (KeyError, TypeError, ValueError, RecoError) as exc:
+            raise LibraryError(f"expected task, failure, variant and seed in {path / META}, "
+                               f"found {type(exc).__name__}: {exc}") from None
+        if os.path.normpath(self.path(key)) != os.path.normpath(path):
+            raise LibraryError(f"expected {path / META} to describe the entry of its own folder, "
+                               f"found {key.label()[:200]!r}")
+        return Entry(key, path, meta, self.trust)
 
     def write(self, key: EntryKey, meta: dict[str, Any]) -> Entry:
         path = self.path(key)

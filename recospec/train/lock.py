@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import contextlib
 import os
+import stat
 from collections.abc import Iterator
 from pathlib import Path
 
@@ -35,7 +36,16 @@ def hold(folder: Path, what: str, *, wait: bool = False) -> Iterator[None]:
     """Hold the lock of the entry folder ``folder`` (created) for the ``with`` block."""
     folder.mkdir(parents=True, exist_ok=True)
     path = folder / LOCK
-    with open(path, "a+", encoding="utf-8") as fh:
+    # never through a planted symlink, never a FIFO: the pid is written into a file of ours
+    flags = os.O_RDWR | os.O_CREAT | getattr(os, "O_NOFOLLOW", 0) | getattr(os, "O_NONBLOCK", 0)
+    try:
+        fd = os.open(path, flags, 0o644)
+    except OSError as exc:
+        raise EntryBusy(f"expected to lock {what} with {path}, found {exc.strerror}") from None
+    if not stat.S_ISREG(os.fstat(fd).st_mode):
+        os.close(fd)
+        raise EntryBusy(f"expected {path} to be a lock file, found another kind of file")
+    with os.fdopen(fd, "a+", encoding="utf-8") as fh:
         if fcntl is not None:
             try:
                 fcntl.flock(fh, fcntl.LOCK_EX | (0 if wait else fcntl.LOCK_NB))
@@ -58,12 +68,22 @@ def hold(folder: Path, what: str, *, wait: bool = False) -> Iterator[None]:
 def busy(folder: Path) -> bool:
     """Whether a live process holds the entry's lock (a training run in progress)."""
     path = folder / LOCK
-    if fcntl is None or not path.is_file():
+    if fcntl is None:
         return False
-    with open(path, "a+", encoding="utf-8") as fh:
+    try:  # read-only is enough for flock: a library the user may only read is listed too
+        fd = os.open(path, os.O_RDONLY | getattr(os, "O_NOFOLLOW", 0) | getattr(os, "O_NONBLOCK", 0))
+    except OSError:
+        return False
+    try:
+        if not stat.S_ISREG(os.fstat(fd).st_mode):
+            return False
         try:
-            fcntl.flock(fh, fcntl.LOCK_EX | fcntl.LOCK_NB)
+            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
         except BlockingIOError:
             return True
-        fcntl.flock(fh, fcntl.LOCK_UN)
+        except OSError:
+            return False
+        fcntl.flock(fd, fcntl.LOCK_UN)
         return False
+    finally:
+        os.close(fd)

@@ -11,19 +11,17 @@ from __future__ import annotations
 
 import json
 import os
-import pickle
 import platform
 import shutil
 import time
-import zipfile
 from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
-from recospec.errors import UsageError
+from recospec.errors import RecoError, UsageError
 from recospec.lang.specindex import load_task_spec
 from recospec.ports import resolve_factory as resolve
-from recospec.train import lock
+from recospec.train import lock, safe_models
 from recospec.train.config import TrainConfig
 from recospec.train.library import Entry, LibraryError, PolicyLibrary
 
@@ -168,6 +166,7 @@ def train(config: TrainConfig, *, base: str = DEFAULT_BASE, env_fn: Callable | N
     reward = compile_reward(spec, config.task, config.failure, config.variant,
                             gamma=float(config.hyperparameters()["gamma"]))
     folder = library.make_folder(key)
+    library.check_trusted(folder)  # never resume from, or write into, a folder others may write
     with lock.hold(folder, f"library entry {key.label()}"):
         return _train_locked(config, library, spec, reward, base=base, env_fn=env_fn,
                              device=device, stream=stream)
@@ -203,11 +202,10 @@ def check_resumable(recorded: dict[str, Any] | None, current: dict[str, Any], wh
 def _train_locked(config: TrainConfig, library: PolicyLibrary, spec, reward, *, base: str,
                   env_fn: Callable | None, device: str, stream) -> Entry:
     from stable_baselines3.common.callbacks import CallbackList
-    from stable_baselines3.common.vec_env import DummyVecEnv, VecNormalize
+    from stable_baselines3.common.vec_env import DummyVecEnv
 
     from recospec.compiler.fingerprint import spec_fingerprint
     from recospec.train import checkpoint
-    from recospec.train.actor import learner_class
     from recospec.train.callbacks import ProgressCallback, ResumableCheckpoint, RewardTermsCallback
     from recospec.train.descriptors import canonical_descriptor
 
@@ -232,22 +230,13 @@ def _train_locked(config: TrainConfig, library: PolicyLibrary, spec, reward, *, 
     started = time.time()
     wall_before = 0.0
     if last is not None:
-        try:
-            if last.vecnormalize.is_file():
-                venv = VecNormalize.load(str(last.vecnormalize), venv)
-                venv.training = True
-            else:
-                venv = _normalize(config, venv, hp)
-            model = learner_class(config.algo).load(last.model, env=venv, device=device,
-                                                    tensorboard_log=tb_dir)
-            if last.replay_buffer.is_file():
-                model.load_replay_buffer(last.replay_buffer)
-            checkpoint.load_rng(last)
-        except (OSError, EOFError, ValueError, KeyError, zipfile.BadZipFile,
-                pickle.UnpicklingError) as exc:
-            raise LibraryError(f"expected a readable checkpoint in {last.path}, found "
-                               f"{type(exc).__name__}: {exc}; remove that folder to resume "
-                               "from the one before it") from None
+        venv = _normalize(config, venv, hp)
+        model = build_model(config, venv, tb_dir, device)
+        try:  # rebuilt from our config, then filled with data only (train/safe_models.py)
+            safe_models.restore_checkpoint(last, model, venv, device=device)
+        except RecoError as exc:
+            raise LibraryError(f"expected a readable checkpoint in {last.path}, found {exc}; "
+                               "remove that folder to resume from the one before it") from None
         model.num_timesteps = last.steps
         wall_before = float(last.meta.get("wall_s", 0.0))
         venv.seed(config.seed + last.steps)
@@ -274,8 +263,8 @@ def _train_locked(config: TrainConfig, library: PolicyLibrary, spec, reward, *, 
     wall = wall_before + time.time() - started
     # a remote base's round trips (recospec/vla/remote_base.py); None for a local base
     base_timing = [t for t in venv.env_method("base_timing") if t] or None
-    model.save(folder / "model.zip")
-    venv.save(str(folder / "vecnormalize.pkl"))
+    safe_models.save_model(model, folder / "model.zip")
+    safe_models.save_normalizer(venv, folder / safe_models.NORMALIZER)
     venv.close()
     entry = library.write(key, {
         "spec_fingerprint": spec_fingerprint(spec),

@@ -48,7 +48,8 @@ def test_entry_metadata(trained):
     assert meta["spec_fingerprint"] == recospec.compiler.spec_fingerprint(SPEC)
     assert meta["learner"] == "ppo" and meta["steps"] == 64
     assert meta["hyperparameters"]["n_steps"] == 32 and meta["hyperparameters"]["gamma"] == 0.99
-    assert (entry.path / "model.zip").is_file() and (entry.path / "vecnormalize.pkl").is_file()
+    assert (entry.path / "model.zip").is_file() and (entry.path / "vecnormalize.json").is_file()
+    assert not list(entry.path.glob("*.pkl"))  # nothing in an entry is a pickle
     assert any((entry.path / "tb").rglob("events.out.tfevents.*"))
     assert not (entry.path / "checkpoints").exists()
     assert [e.key for e in PolicyLibrary(lib).entries()] == [entry.key]

@@ -25,6 +25,8 @@ def register(parser: argparse.ArgumentParser) -> None:
                         help="library seeds (each gives its own set of trials)")
     parser.add_argument("--trials", type=int, default=20, help="trials per method and seed")
     parser.add_argument("--library", default="library", metavar="DIR")
+    parser.add_argument("--trust-library", action="store_true",
+                        help="read library entries another user owns or may write (docs/security.md)")
     parser.add_argument("--out", default="results", metavar="DIR")
     parser.add_argument("--name", default=None, help="output file stem (default: the task)")
     parser.add_argument("--horizon", type=int, default=300, help="env steps per trial")
@@ -43,6 +45,10 @@ def register(parser: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    if args.trust_library:  # the environment carries it into worker processes too
+        import os
+
+        os.environ["RECOSPEC_TRUST_LIBRARY"] = "1"
     problems = [why for bad, why in (
         (args.trials < 1, f"expected --trials >= 1, found {args.trials}"),
         (args.horizon < 1, f"expected --horizon >= 1, found {args.horizon}"),

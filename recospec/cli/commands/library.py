@@ -22,6 +22,8 @@ def register(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("key", nargs="*", metavar="TASK FAILURE VARIANT SEED",
                         help="for show: the entry's index")
     parser.add_argument("--library", default="library", metavar="DIR")
+    parser.add_argument("--trust-library", action="store_true",
+                        help="read library entries another user owns or may write (docs/security.md)")
     parser.add_argument("--json", action="store_true", help="print JSON")
     parser.add_argument("--task", help="for curves: the task whose entries to read")
     parser.add_argument("--out", default=".", metavar="DIR", help="for curves: output folder")
@@ -31,6 +33,10 @@ def register(parser: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    if args.trust_library:  # the environment carries it into worker processes too
+        import os
+
+        os.environ["RECOSPEC_TRUST_LIBRARY"] = "1"
     from recospec.train.config import EntryKey
     from recospec.train.library import LibraryError, PolicyLibrary
 

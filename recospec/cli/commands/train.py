@@ -27,6 +27,8 @@ def register(parser: argparse.ArgumentParser) -> None:
                         help="cpu: (128, 128) MLP, 2 envs; paper: (4096, 1024, 128), for a GPU")
     parser.add_argument("--algo", default="ppo", choices=["ppo", "sac"], help="the learner")
     parser.add_argument("--library", default="library", metavar="DIR", help="policy library")
+    parser.add_argument("--trust-library", action="store_true",
+                        help="read library entries another user owns or may write (docs/security.md)")
     parser.add_argument("--resume", action="store_true",
                         help="continue unfinished runs from their last checkpoint")
     parser.add_argument("--episode-steps", type=int, default=100, help="steps per episode")
@@ -83,6 +85,10 @@ def configs_from_args(args: argparse.Namespace) -> list:
 
 
 def run(args: argparse.Namespace) -> int:
+    if args.trust_library:  # the environment carries it into worker processes too
+        import os
+
+        os.environ["RECOSPEC_TRUST_LIBRARY"] = "1"
     try:
         from recospec.train.trainer import DEFAULT_BASE, base_factory
 

@@ -1,0 +1,365 @@
+"""Saving and loading what a library entry or a checkpoint holds, without running its code.
+
+SB3's own loaders unpickle: ``VecNormalize.load`` a whole pickled object, ``Learner.load`` the
+cloudpickled members of ``model.zip``'s ``data`` (spaces, schedules, the policy class), the
+replay buffer a pickle too. A library copied from someone else would run their code. So here:
+
+- **Weights**: ``model.zip`` is still what SB3 writes (SB3 can read it), but recospec reads
+  only its ``*.pth`` members, bounded in size, with ``torch.load(weights_only=True)`` (tensors
+  and plain containers, no code), and rebuilds the policy (or, to resume, the whole learner)
+  from its own configuration: the learner, ``net_arch`` and the space sizes read off the
+  weights' shapes. ``data`` is never deserialized.
+- **Normalization statistics** (``vecnormalize.json``) and **RNG states** (``rng.json``) are
+  JSON; the **replay buffer** (``replay_buffer.npz``) is arrays, read with declared sizes
+  checked against the buffer they must fill (recospec.safeio.npz).
+- Every file is written exclusively (a fresh random temporary, ``O_EXCL``), fsynced and renamed
+  (recospec.safeio.write_atomic).
+
+docs/security.md says which files are read and how.
+"""
+
+from __future__ import annotations
+
+import io
+import os
+import random
+import tempfile
+import zipfile
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from recospec import safeio
+
+MAX_MODEL_BYTES = 2 * 1024 ** 3  # the paper's (4096, 1024, 128) networks, optimizers included
+MAX_JSON_BYTES = 64 * 1024 ** 2
+NORMALIZER = "vecnormalize.json"
+RNG = "rng.json"
+REPLAY = "replay_buffer.npz"
+
+
+class ModelFileError(safeio.FileReadError):
+    """A saved model, statistics or RNG file that is not what recospec writes."""
+
+
+# ---- writing ----------------------------------------------------------------------------------
+
+
+def _atomic_target(path: Path, write) -> None:
+    """Let ``write(tmp_path)`` fill an exclusive temporary beside ``path``, then rename it."""
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=path.suffix, dir=path.parent)
+    try:
+        os.close(fd)
+        write(tmp)
+        fd = os.open(tmp, os.O_RDONLY | getattr(os, "O_NOFOLLOW", 0))
+        try:
+            os.fsync(fd)
+        finally:
+            os.close(fd)
+        os.replace(tmp, path)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
+
+
+def save_model(model, path: Path) -> None:
+    _atomic_target(Path(path), lambda tmp: model.save(tmp))
+
+
+def save_normalizer(venv, path: Path) -> None:
+    def stats(rms) -> dict:
+        return {"mean": np.asarray(rms.mean, dtype=np.float64).tolist(),
+                "var": np.asarray(rms.var, dtype=np.float64).tolist(), "count": float(rms.count)}
+
+    obs = venv.obs_rms
+    doc = {"format": "recospec.vecnormalize/1",
+           "obs_rms": {k: stats(v) for k, v in obs.items()} if isinstance(obs, dict) else stats(obs),
+           "ret_rms": stats(venv.ret_rms), "clip_obs": float(venv.clip_obs),
+           "clip_reward": float(venv.clip_reward), "gamma": float(venv.gamma),
+           "epsilon": float(venv.epsilon), "norm_obs": bool(venv.norm_obs),
+           "norm_reward": bool(venv.norm_reward),
+           "norm_obs_keys": list(venv.norm_obs_keys) if venv.norm_obs_keys else None}
+    safeio.write_atomic(path, safeio.dumps_json(doc, indent=1) + "\n")
+
+
+def save_rng(path: Path) -> None:
+    import torch
+
+    version, mt, gauss = random.getstate()
+    name, keys, pos, has_gauss, cached = np.random.get_state()
+    doc = {"format": "recospec.rng/1", "python": [version, list(mt), gauss],
+           "numpy": [name, np.asarray(keys).tolist(), int(pos), int(has_gauss), float(cached)],
+           "torch": torch.get_rng_state().tolist()}
+    safeio.write_atomic(path, safeio.dumps_json(doc))
+
+
+def save_replay_buffer(model, path: Path) -> None:
+    buf = model.replay_buffer
+    arrays = {"pos": np.asarray(buf.pos), "full": np.asarray(buf.full),
+              "actions": buf.actions, "rewards": buf.rewards, "dones": buf.dones,
+              "timeouts": buf.timeouts}
+    for name in ("observations", "next_observations"):
+        value = getattr(buf, name)
+        if isinstance(value, dict):
+            arrays.update({f"{name}/{k}": v for k, v in value.items()})
+        else:
+            arrays[name] = value
+    _atomic_target(Path(path), lambda tmp: np.savez(tmp, **arrays))
+
+
+# ---- reading ----------------------------------------------------------------------------------
+
+
+def _read_json(path: Path, what: str, private: bool) -> dict:
+    doc = safeio.read_json(path, limit=MAX_JSON_BYTES, what=what, private=private)
+    if not isinstance(doc, dict):
+        raise ModelFileError(f"expected {what} {path} to hold an object")
+    return doc
+
+
+def read_weights(path: Path, *, device: str = "cpu", private: bool = True,
+                 names: tuple[str, ...] | None = None) -> dict[str, Any]:
+    """The ``*.pth`` members of an SB3 ``model.zip`` (``"policy"``, ``"policy.optimizer"``, ...,
+    ``"pytorch_variables"``), each loaded with ``torch.load(weights_only=True)``."""
+    import torch
+
+    data = safeio.read_bytes(path, limit=MAX_MODEL_BYTES, what="model", private=private)
+    out: dict[str, Any] = {}
+    try:
+        with zipfile.ZipFile(io.BytesIO(data)) as archive:
+            for info in archive.infolist():
+                if not info.filename.endswith(".pth"):
+                    continue  # "data" (cloudpickle inside) is never read
+                name = info.filename[:-4]
+                if names is not None and name not in names:
+                    continue
+                if info.file_size > MAX_MODEL_BYTES:
+                    raise ModelFileError(f"expected model members of at most {MAX_MODEL_BYTES} "
+                                         f"bytes, found {info.filename} declaring {info.file_size}")
+                with archive.open(info) as member:
+                    raw = member.read(MAX_MODEL_BYTES + 1)
+                out[name] = torch.load(io.BytesIO(raw), map_location=device, weights_only=True)
+    except safeio.FileReadError:
+        raise
+    except Exception as exc:  # noqa: BLE001 - zipfile, torch's weights-only unpickler, ...
+        raise ModelFileError(f"expected an SB3 model.zip of weights at {path}, found "
+                             f"{type(exc).__name__}: {str(exc)[:300]}") from None
+    if "policy" not in out:
+        raise ModelFileError(f"expected policy.pth in {path}, found none")
+    return out
+
+
+def _dims(learner: str, state: dict) -> tuple[int, int, int]:
+    """(latent, state, action) sizes read off the weights' shapes."""
+    try:
+        if learner == "ppo":
+            latent = state["mlp_extractor.policy_net.0.weight"].shape[1]
+            both = state["mlp_extractor.value_net.0.weight"].shape[1]
+            action = state["action_net.weight"].shape[0]
+        else:
+            latent = state["actor.latent_pi.0.weight"].shape[1]
+            action = state["actor.mu.weight"].shape[0]
+            both = state["critic.qf0.0.weight"].shape[1] - action
+    except (KeyError, AttributeError, IndexError, TypeError) as exc:
+        raise ModelFileError(f"expected the weights of recospec's {learner} policy, found "
+                             f"no {exc}") from None
+    return int(latent), int(both - latent), int(action)
+
+
+def spaces_for(learner: str, state: dict):
+    """The observation and action spaces of recospec's residual env, sized from the weights."""
+    from gymnasium import spaces
+
+    latent, obs, action = _dims(learner, state)
+    if min(latent, obs, action) < 1:
+        raise ModelFileError(f"expected positive sizes, found latent {latent}, state {obs}, "
+                             f"action {action}")
+    return (spaces.Dict({"latent": spaces.Box(-np.inf, np.inf, (latent,), np.float32),
+                         "state": spaces.Box(-np.inf, np.inf, (obs,), np.float32)}),
+            spaces.Box(-1.0, 1.0, (action,), np.float32))
+
+
+def load_policy(path: Path, learner: str, net_arch, *, device: str = "cpu",
+                private: bool = True):
+    """recospec's asymmetric policy, built from its own classes, holding ``path``'s weights."""
+    from torch import nn
+
+    from recospec.train.policies import AsymmetricPPOPolicy, AsymmetricSACPolicy
+
+    state = read_weights(path, device=device, private=private, names=("policy",))["policy"]
+    if not isinstance(state, dict):
+        raise ModelFileError(f"expected a state dict in {path}'s policy.pth")
+    obs_space, act_space = spaces_for(learner, state)
+    arch = [int(w) for w in net_arch]
+    cls, key = (AsymmetricPPOPolicy, "vf") if learner == "ppo" else (AsymmetricSACPolicy, "qf")
+    policy = cls(obs_space, act_space, lambda _: 0.0, net_arch={"pi": arch, key: arch},
+                 activation_fn=nn.Tanh)
+    try:
+        policy.load_state_dict(state, strict=True)
+    except (RuntimeError, ValueError) as exc:
+        raise ModelFileError(f"expected weights matching net_arch {arch} in {path}, found "
+                             f"{str(exc)[:300]}") from None
+    policy.to(device)
+    policy.set_training_mode(False)
+    return policy
+
+
+def restore_model(model, path: Path, *, device: str = "cpu", private: bool = True) -> None:
+    """Load ``path``'s weights (and optimizer states, SAC's entropy coefficient) into a learner
+    built fresh from recospec's configuration: the resume path, with nothing unpickled."""
+    weights = read_weights(path, device=device, private=private)
+    variables = weights.pop("pytorch_variables", None) or {}
+    try:
+        model.set_parameters(weights, exact_match=True, device=device)
+        for name, value in variables.items():
+            if value is not None:
+                target = model
+                for part in name.split("."):
+                    target = getattr(target, part)
+                target.data = value.data
+    except (RuntimeError, ValueError, KeyError, AttributeError) as exc:
+        raise ModelFileError(f"expected a checkpoint of this run's learner at {path}, found "
+                             f"{str(exc)[:300]}") from None
+
+
+class FrozenNormalizer:
+    """The observation half of VecNormalize, from its JSON statistics; never updated."""
+
+    def __init__(self, doc: dict, where: str):
+        try:
+            self.norm_obs = bool(doc["norm_obs"])
+            self.keys = list(doc.get("norm_obs_keys") or [])
+            self.epsilon = float(doc["epsilon"])
+            self.clip = float(doc["clip_obs"])
+            rms = doc["obs_rms"]
+            self.stats = {k: (np.asarray(rms[k]["mean"], dtype=np.float64),
+                              np.asarray(rms[k]["var"], dtype=np.float64)) for k in self.keys}
+        except (KeyError, TypeError, ValueError) as exc:
+            raise ModelFileError(f"expected normalization statistics in {where}, found "
+                                 f"{type(exc).__name__}: {exc}") from None
+        for k, (mean, var) in self.stats.items():
+            if mean.shape != var.shape or mean.ndim != 1 or np.any(var < 0):
+                raise ModelFileError(f"expected mean and non-negative var of one shape for "
+                                     f"{k} in {where}")
+
+    def normalize_obs(self, obs: dict) -> dict:
+        if not self.norm_obs:
+            return obs
+        out = dict(obs)
+        for key in self.keys:
+            mean, var = self.stats[key]
+            out[key] = np.clip((obs[key] - mean) / np.sqrt(var + self.epsilon),
+                               -self.clip, self.clip).astype(np.float32)
+        return out
+
+
+def load_normalizer(path: Path, *, private: bool = True) -> FrozenNormalizer | None:
+    if not path.is_file():
+        return None
+    return FrozenNormalizer(_read_json(path, "normalization statistics", private), str(path))
+
+
+def restore_normalizer(venv, path: Path, *, private: bool = True) -> None:
+    """Copy ``path``'s statistics into a fresh VecNormalize of the same run."""
+    doc = _read_json(path, "normalization statistics", private)
+
+    def fill(rms, stats: dict, what: str) -> None:
+        mean = np.asarray(stats["mean"], dtype=np.float64)
+        var = np.asarray(stats["var"], dtype=np.float64)
+        if mean.shape != np.shape(rms.mean) or var.shape != np.shape(rms.var):
+            raise ModelFileError(f"expected {what} statistics of shape {np.shape(rms.mean)} in "
+                                 f"{path}, found {mean.shape}")
+        rms.mean, rms.var, rms.count = mean, var, float(stats["count"])
+
+    try:
+        if isinstance(venv.obs_rms, dict):
+            for key, rms in venv.obs_rms.items():
+                fill(rms, doc["obs_rms"][key], key)
+        else:
+            fill(venv.obs_rms, doc["obs_rms"], "observation")
+        fill(venv.ret_rms, doc["ret_rms"], "return")
+    except (KeyError, TypeError, ValueError) as exc:
+        raise ModelFileError(f"expected normalization statistics in {path}, found "
+                             f"{type(exc).__name__}: {exc}") from None
+
+
+def load_rng(path: Path, *, private: bool = True) -> None:
+    import torch
+
+    doc = _read_json(path, "RNG states", private)
+    try:
+        version, mt, gauss = doc["python"]
+        random.setstate((int(version), tuple(int(x) for x in mt), gauss))
+        name, keys, pos, has_gauss, cached = doc["numpy"]
+        np.random.set_state((str(name), np.asarray(keys, dtype=np.uint32), int(pos),
+                             int(has_gauss), float(cached)))
+        torch.set_rng_state(torch.tensor(doc["torch"], dtype=torch.uint8))
+    except (KeyError, TypeError, ValueError, RuntimeError, OverflowError) as exc:
+        raise ModelFileError(f"expected RNG states in {path}, found {type(exc).__name__}: "
+                             f"{exc}") from None
+
+
+def load_replay_buffer(model, path: Path, *, private: bool = True) -> None:
+    """Fill ``model``'s (fresh) replay buffer from ``path``: each array must have exactly the
+    shape and dtype of the buffer it fills, checked before it is read."""
+    from recospec.safeio.npz import load_npz
+
+    buf = model.replay_buffer
+    expected = {"actions": buf.actions, "rewards": buf.rewards, "dones": buf.dones,
+                "timeouts": buf.timeouts}
+    for name in ("observations", "next_observations"):
+        value = getattr(buf, name)
+        if isinstance(value, dict):
+            expected.update({f"{name}/{k}": v for k, v in value.items()})
+        else:
+            expected[name] = value
+    total = sum(a.nbytes for a in expected.values()) + 1024
+    arrays = load_npz(path, limit=total + 1024 * 1024, member_limit=max(a.nbytes for a in
+                      expected.values()) + 64, total_limit=total, what="replay buffer",
+                      private=private)
+    for name, target in expected.items():
+        got = arrays.get(name)
+        if got is None or got.shape != target.shape or got.dtype != target.dtype:
+            raise ModelFileError(f"expected {name} of shape {target.shape} and dtype "
+                                 f"{target.dtype} in {path}, found "
+                                 f"{None if got is None else (got.shape, got.dtype)}")
+        target[...] = got
+    try:
+        buf.pos = int(arrays["pos"])
+        buf.full = bool(arrays["full"])
+    except (KeyError, TypeError, ValueError) as exc:
+        raise ModelFileError(f"expected the buffer's position in {path}, found {exc}") from None
+    if not 0 <= buf.pos < buf.buffer_size:
+        raise ModelFileError(f"expected a buffer position in [0, {buf.buffer_size}), found {buf.pos}")
+
+
+LEGACY = ("vecnormalize.pkl", "replay_buffer.pkl", "rng.pkl")
+
+
+def refuse_legacy(folder: Path, present: tuple[str, ...]) -> None:
+    """An entry or checkpoint of an older recospec keeps its statistics in pickles: never
+    loaded; say so rather than silently resuming or deploying without them."""
+    legacy = [n for n in LEGACY if (folder / n).exists() and n.replace(".pkl", "") not in present]
+    if legacy:
+        raise ModelFileError(f"expected recospec's data files in {folder}, found pickles of "
+                             f"an older recospec ({', '.join(legacy)}), which are never loaded "
+                             "(they could run code); retrain it")
+
+
+def restore_checkpoint(ckpt, model, venv, *, device: str = "cpu") -> None:
+    """Resume state from a checkpoint folder into a learner and VecNormalize built fresh."""
+    from recospec.train.library import trust_from_env
+
+    private = not trust_from_env()
+    folder = Path(ckpt.path)
+    have = tuple(n.split(".")[0] for n in (NORMALIZER, REPLAY, RNG) if (folder / n).is_file())
+    refuse_legacy(folder, have)
+    restore_model(model, folder / "model.zip", device=device, private=private)
+    if (folder / NORMALIZER).is_file():
+        restore_normalizer(venv, folder / NORMALIZER, private=private)
+        venv.training = True
+    if (folder / REPLAY).is_file() and getattr(model, "replay_buffer", None) is not None:
+        load_replay_buffer(model, folder / REPLAY, private=private)
+    if (folder / RNG).is_file():
+        load_rng(folder / RNG, private=private)
