@@ -136,9 +136,10 @@ def _write(path: Path, states: list[dict], actions: list, meta: dict) -> None:
                                                        dtype=np.float32)
     arrays["action"] = np.asarray(actions, dtype=np.float32)
     arrays["meta"] = np.array(json.dumps(meta, sort_keys=True))
-    tmp = path.with_suffix(".tmp.npz")
-    np.savez_compressed(tmp, **arrays)
-    tmp.replace(path)
+    from recospec.train.safe_models import atomic_target
+
+    # an exclusive temporary (random name, O_EXCL), fsynced, renamed: never through a link
+    atomic_target(path, lambda tmp: np.savez_compressed(tmp, **arrays))
 
 
 def _target_top(task: ir.TaskDecl, roles: dict) -> float:

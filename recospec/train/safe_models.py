@@ -46,7 +46,7 @@ class ModelFileError(safeio.FileReadError):
 # ---- writing ----------------------------------------------------------------------------------
 
 
-def _atomic_target(path: Path, write) -> None:
+def atomic_target(path: Path, write) -> None:
     """Let ``write(tmp_path)`` fill an exclusive temporary beside ``path``, then rename it."""
     fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=path.suffix, dir=path.parent)
     try:
@@ -64,7 +64,7 @@ def _atomic_target(path: Path, write) -> None:
 
 
 def save_model(model, path: Path) -> None:
-    _atomic_target(Path(path), lambda tmp: model.save(tmp))
+    atomic_target(Path(path), lambda tmp: model.save(tmp))
 
 
 def save_normalizer(venv, path: Path) -> None:
@@ -105,7 +105,7 @@ def save_replay_buffer(model, path: Path) -> None:
             arrays.update({f"{name}/{k}": v for k, v in value.items()})
         else:
             arrays[name] = value
-    _atomic_target(Path(path), lambda tmp: np.savez(tmp, **arrays))
+    atomic_target(Path(path), lambda tmp: np.savez(tmp, **arrays))
 
 
 # ---- reading ----------------------------------------------------------------------------------
