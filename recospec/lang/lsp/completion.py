@@ -26,6 +26,7 @@ import re
 from collections.abc import Sequence
 from pathlib import Path
 
+from recospec import safeio
 from recospec.lang import ir
 from recospec.lang.builtins import BUILTINS
 from recospec.lang.lint.tasks import REGULARIZERS
@@ -33,6 +34,7 @@ from recospec.lang.lsp.index import Index
 from recospec.lang.lsp.text import Document
 from recospec.lang.parser import unclosed_brackets
 from recospec.lang.shipped import shipped_specs_dir
+from recospec.lang.sources import MAX_SOURCE_BYTES
 
 # LSP CompletionItemKind
 ITEM_KIND = {"component": 3, "gate": 3, "def": 3, "builtin": 3, "param": 6, "role": 6,
@@ -273,8 +275,9 @@ class _Context:
         try:
             for path in sorted(shipped_specs_dir().glob("*.reco"))[:32]:
                 found += re.findall(r"(?m)^\s*failure\s+([A-Za-z_]\w*)",
-                                    path.read_text(encoding="utf-8", errors="replace"))
-        except OSError:
+                                    safeio.read_bytes(path, limit=MAX_SOURCE_BYTES, what="spec")
+                                    .decode("utf-8", errors="replace"))
+        except safeio.FileReadError:
             pass
         return [(n, "failure") for n in dict.fromkeys(found) if n not in have]
 

@@ -11,6 +11,7 @@ from __future__ import annotations
 from collections.abc import Sequence
 from pathlib import Path
 
+from recospec import safeio
 from recospec.errors import RecoSyntaxError
 from recospec.lang import ir
 from recospec.lang.builtins import BUILTINS
@@ -19,6 +20,7 @@ from recospec.lang.loader import LoadResult
 from recospec.lang.lsp.index import Index, Symbol
 from recospec.lang.lsp.text import Document, lsp_range, path_to_uri, utf16_len, utf16_to_index
 from recospec.lang.shipped import shipped_specs_dir
+from recospec.lang.sources import MAX_SOURCE_BYTES
 
 SEVERITY = {"error": 1, "warning": 2}
 _PREFERRED = ("role", "param", "variable", "entity", "class", "stage", "failure", "component",
@@ -170,8 +172,8 @@ def definition(doc: Document, index: Index, position: dict, exact: bool,
     lines = result.sources.get(span.file)
     if lines is None:
         try:
-            lines = Path(span.file).read_text(encoding="utf-8")
-        except (OSError, UnicodeDecodeError):
+            lines = safeio.read_text(span.file, limit=MAX_SOURCE_BYTES, what="spec")
+        except safeio.FileReadError:
             lines = ""
     return {"uri": path_to_uri(span.file), "range": lsp_range(lines.split("\n"), span)}
 
