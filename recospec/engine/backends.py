@@ -10,6 +10,8 @@ from __future__ import annotations
 import math
 from typing import Any
 
+from recospec.engine.bound import inline
+
 
 class _LazyNumpy:
     """numpy, imported on first use: a static ``recospec check`` never needs it."""
@@ -31,16 +33,19 @@ class _Scalar:
     batched = False
 
     @staticmethod
+    @inline(f"({{0}} / {{1}} if {{1}} >= {EPS!r} or {{1}} <= {-EPS!r} else {{_div}}({{0}}, {{1}}))")
     def div(a, b):
         if not (b >= EPS or b <= -EPS):
             b = -EPS if b < 0 or math.isnan(b) else EPS
         return a / b
 
     @staticmethod
+    @inline("({1} if {1} > {0} else {0})")  # max(a, b) exactly: b only when b > a
     def maximum(a, b):
         return max(a, b)
 
     @staticmethod
+    @inline("({1} if {1} < {0} else {0})")  # min(a, b) exactly: b only when b < a
     def minimum(a, b):
         return min(a, b)
 
@@ -49,35 +54,48 @@ class _Scalar:
         return math.sqrt(x) if x >= 0 else 0.0
 
     @staticmethod
+    @inline("abs({0})")
     def absolute(x):
         return abs(x)
 
     @staticmethod
+    @inline("(bool({0}) and bool({1}))")
     def land(a, b):
         return bool(a) and bool(b)
 
     @staticmethod
+    @inline("(bool({0}) or bool({1}))")
     def lor(a, b):
         return bool(a) or bool(b)
 
     @staticmethod
+    @inline("(not {0})")
     def lnot(a):
         return not a
 
     @staticmethod
+    @inline("({1} if {0} else {2})")
     def where(c, a, b):
         return a if c else b
 
     @staticmethod
+    @inline("(1.0 if {0} is True else 0.0 if {0} is False else float({0}))")
     def to_float(x):
         return 1.0 if x is True else 0.0 if x is False else float(x)
 
     @staticmethod
+    @inline(f"({{0}} if {{0}}.__class__ is float and {-BIG!r} <= {{0}} <= {BIG!r} "
+            f"else {{_sanitize}}({{0}}))")
     def sanitize(x):
-        x = float(x)
-        if math.isnan(x):
-            return 0.0
-        return BIG if x > BIG else max(x, -BIG)
+        if x.__class__ is not float:
+            x = float(x)
+        if -BIG <= x <= BIG:  # the common case in one comparison; NaN fails it
+            return x
+        return 0.0 if x != x else BIG if x > 0 else -BIG
+
+
+_Scalar.div.uses = {"_div": _Scalar.div}
+_Scalar.sanitize.uses = {"_sanitize": _Scalar.sanitize}
 
 
 class _Array:

@@ -29,6 +29,24 @@ class Bound:
     entity: str | None = None  # for type == "entity"
     triggers: tuple[TriggerSlot, ...] = ()
     latches: tuple[LatchSlot, ...] = ()
+    # how it was built, for engine/fuse.py: ``op`` applied to ``parts``, a state ``key`` read,
+    # or the value of an ``at_trigger`` slot / a ``latched`` memory (of ``parts[0]``)
+    op: Callable | None = None
+    parts: tuple[Bound, ...] = ()
+    key: Any = None
+    trigger: TriggerSlot | None = None
+    latch: LatchSlot | None = None
+
+
+def inline(template: str) -> Callable[[Callable], Callable]:
+    """Mark an operation with the Python expression that computes exactly what it returns, for
+    the fused single-state path (engine/fuse.py): ``{0}``, ``{1}``... are its arguments, each a
+    plain name there. Unmarked operations are called."""
+    def mark(fn: Callable) -> Callable:
+        fn.inline = template
+        return fn
+
+    return mark
 
 
 class TriggerSlot:

@@ -10,7 +10,7 @@ from __future__ import annotations
 from collections.abc import Callable
 from typing import TYPE_CHECKING
 
-from recospec.engine.bound import Bound, GroundingError, LatchSlot, TriggerSlot
+from recospec.engine.bound import Bound, GroundingError, LatchSlot, TriggerSlot, inline
 from recospec.errors import StateError
 from recospec.lang import ir
 from recospec.lang.builtins import BUILTINS
@@ -55,10 +55,27 @@ def _bi_goal(b: Grounder, e: ir.Call, names) -> Bound:
                  entity=info.goal)
 
 
+_NORMS: dict[int, Callable] = {}
+
+
+def _norm_of(ops) -> Callable:
+    """The Euclidean norm of a vector with the backend's sqrt, one function per backend."""
+    norm = _NORMS.get(id(ops))
+    if norm is None:
+        sqrt = ops.sqrt
+
+        @inline("{_sqrt}({0}[0] * {0}[0] + {0}[1] * {0}[1] + {0}[2] * {0}[2])")
+        def norm(a):
+            return sqrt(a[0] * a[0] + a[1] * a[1] + a[2] * a[2])
+
+        norm.uses = {"_sqrt": sqrt}
+        norm = _NORMS.setdefault(id(ops), norm)
+    return norm
+
+
 def _bi_norm(b: Grounder, e: ir.Call, names) -> Bound:
     v = b._bind(e.args[0], names)
-    sqrt = b.ops.sqrt
-    return b._fold(lambda a: sqrt(a[0] * a[0] + a[1] * a[1] + a[2] * a[2]), "number", [v])
+    return b._fold(_norm_of(b.ops), "number", [v])
 
 
 def _bi_unary(name: str):
@@ -108,7 +125,7 @@ def _bi_at_trigger(b: Grounder, e: ir.Call, names) -> Bound:
             raise StateError("expected reset(trigger_state) before evaluation, found none")
         return _s.value
 
-    return Bound(fn=read, type=inner.type, reads=inner.reads, triggers=(slot,))
+    return Bound(fn=read, type=inner.type, reads=inner.reads, triggers=(slot,), trigger=slot)
 
 
 def _bi_latched(b: Grounder, e: ir.Call, names) -> Bound:
@@ -124,7 +141,7 @@ def _bi_latched(b: Grounder, e: ir.Call, names) -> Bound:
         return lor(_s.seen, now(v))
 
     return Bound(fn=read, type="bool", reads=inner.reads, triggers=inner.triggers,
-                 latches=inner.latches + (slot,))
+                 latches=inner.latches + (slot,), latch=slot, parts=(inner,))
 
 
 IMPLEMENTATIONS: dict[str, Callable[[Grounder, ir.Call, dict], Bound]] = {

@@ -12,7 +12,7 @@ from __future__ import annotations
 from collections.abc import Callable, Mapping
 
 from recospec.engine.backends import SCALAR
-from recospec.engine.bound import Bound, Fn, GroundingError, _const
+from recospec.engine.bound import Bound, Fn, GroundingError, _const, inline
 from recospec.engine.builtins import IMPLEMENTATIONS
 from recospec.engine.entities import task_entities
 from recospec.engine.requirements import NO_REQUIREMENTS, Key, Requirements
@@ -68,16 +68,16 @@ class Grounder:
         if all(p.is_const for p in parts):
             return _const(tuple(p.const for p in parts), "vector")
         fa, fb, fc = (p.fn for p in parts)
-        return self._derived(lambda v: (fa(v), fb(v), fc(v)), "vector", parts)
+        return self._derived(lambda v: (fa(v), fb(v), fc(v)), "vector", parts, _vector3)
 
     def _b_unary(self, e: ir.Unary, names) -> Bound:
         x = self._bind(e.operand, names)
         ops = self.ops
         if e.op == "not":
-            return self._fold(lambda a: ops.lnot(a), "bool", [x])
+            return self._fold(ops.lnot, "bool", [x])
         if x.type == "vector":
-            return self._fold(lambda a: (-a[0], -a[1], -a[2]), "vector", [x])
-        return self._fold(lambda a: -a, "number", [x])
+            return self._fold(_vneg, "vector", [x])
+        return self._fold(_neg, "number", [x])
 
     def _b_binary(self, e: ir.Binary, names) -> Bound:
         left, right = self._bind(e.left, names), self._bind(e.right, names)
@@ -107,7 +107,7 @@ class Grounder:
         target = self._bind(e.target, names)
         if target.type == "vector":
             index = "xyz".index(e.name)
-            return self._fold(lambda a, _i=index: a[_i], "number", [target])
+            return self._fold(_COMPONENT[index], "number", [target])
         if target.type == "entity":
             info = self.entities.get(target.entity)
             if info is None or e.name not in info.attrs:
@@ -132,7 +132,7 @@ class Grounder:
         result = _const(0.0, "number")
         for p in parts:
             term = self._fold(ops.to_float, "number", [p]) if e.quant == "count" else p
-            result = self._fold(lambda a, b: a + b, "number", [result, term])
+            result = self._fold(_ARITH["+"], "number", [result, term])
         return result
 
     def _b_call(self, e: ir.Call, names) -> Bound:
@@ -188,7 +188,7 @@ class Grounder:
             raise GroundingError(f"expected an entity, found a {b.type}")
         return b.entity
 
-    def _derived(self, fn: Fn, type_: str, parts: list[Bound]) -> Bound:
+    def _derived(self, fn: Fn, type_: str, parts: list[Bound], op: Callable | None = None) -> Bound:
         reads = NO_REQUIREMENTS
         triggers: tuple = ()
         latches: tuple = ()
@@ -196,7 +196,8 @@ class Grounder:
             reads = reads | p.reads
             triggers = triggers + p.triggers
             latches = latches + p.latches
-        return Bound(fn=fn, type=type_, reads=reads, triggers=triggers, latches=latches)
+        return Bound(fn=fn, type=type_, reads=reads, triggers=triggers, latches=latches, op=op,
+                     parts=tuple(parts))
 
     def _fold(self, op: Callable, type_: str, parts: list[Bound]) -> Bound:
         """Apply ``op`` to the parts' values; fold to a constant when every part is constant."""
@@ -204,52 +205,91 @@ class Grounder:
             return _const(op(*(p.const for p in parts)), type_)
         if len(parts) == 1:
             fa = parts[0].fn
-            return self._derived(lambda v: op(fa(v)), type_, parts)
+            return self._derived(lambda v: op(fa(v)), type_, parts, op)
         if len(parts) == 2:
             a, b = parts
             fa, fb = a.fn, b.fn
             if a.is_const:
                 ca = a.const
-                return self._derived(lambda v: op(ca, fb(v)), type_, parts)
+                return self._derived(lambda v: op(ca, fb(v)), type_, parts, op)
             if b.is_const:
                 cb = b.const
-                return self._derived(lambda v: op(fa(v), cb), type_, parts)
-            return self._derived(lambda v: op(fa(v), fb(v)), type_, parts)
+                return self._derived(lambda v: op(fa(v), cb), type_, parts, op)
+            return self._derived(lambda v: op(fa(v), fb(v)), type_, parts, op)
         fns = [p.fn for p in parts]
-        return self._derived(lambda v: op(*(f(v) for f in fns)), type_, parts)
+        return self._derived(lambda v: op(*(f(v) for f in fns)), type_, parts, op)
 
     def _read(self, key: Key, type_: str) -> Bound:
-        return Bound(fn=lambda v, _k=key: v[_k], type=type_, reads=Requirements(frozenset([key])))
+        return Bound(fn=lambda v, _k=key: v[_k], type=type_, reads=Requirements(frozenset([key])),
+                     key=key)
 
 
+# The operations below are shared by both backends (Python operators on floats or arrays);
+# each is marked with the expression the fused single-state path writes instead of a call.
 _COMPARE = {
-    "<": lambda a, b: a < b,
-    "<=": lambda a, b: a <= b,
-    ">": lambda a, b: a > b,
-    ">=": lambda a, b: a >= b,
-    "==": lambda a, b: a == b,
-    "!=": lambda a, b: a != b,
+    "<": inline("({0} < {1})")(lambda a, b: a < b),
+    "<=": inline("({0} <= {1})")(lambda a, b: a <= b),
+    ">": inline("({0} > {1})")(lambda a, b: a > b),
+    ">=": inline("({0} >= {1})")(lambda a, b: a >= b),
+    "==": inline("({0} == {1})")(lambda a, b: a == b),
+    "!=": inline("({0} != {1})")(lambda a, b: a != b),
 }
 
 _ARITH = {
-    "+": lambda a, b: a + b,
-    "-": lambda a, b: a - b,
-    "*": lambda a, b: a * b,
+    "+": inline("({0} + {1})")(lambda a, b: a + b),
+    "-": inline("({0} - {1})")(lambda a, b: a - b),
+    "*": inline("({0} * {1})")(lambda a, b: a * b),
 }
+
+_COMPONENT = [inline(f"{{0}}[{i}]")(lambda a, _i=i: a[_i]) for i in range(3)]
+
+
+@inline("({0}, {1}, {2})")
+def _vector3(a, b, c):
+    return (a, b, c)
+
+
+@inline("(-{0})")
+def _neg(a):
+    return -a
+
+
+@inline("(-{0}[0], -{0}[1], -{0}[2])")
+def _vneg(a):
+    return (-a[0], -a[1], -a[2])
+
+
+@inline("({0}[0] + {1}[0], {0}[1] + {1}[1], {0}[2] + {1}[2])")
+def _vadd(a, b):
+    return (a[0] + b[0], a[1] + b[1], a[2] + b[2])
+
+
+@inline("({0}[0] - {1}[0], {0}[1] - {1}[1], {0}[2] - {1}[2])")
+def _vsub(a, b):
+    return (a[0] - b[0], a[1] - b[1], a[2] - b[2])
+
+
+@inline("({0}[0] * {1}, {0}[1] * {1}, {0}[2] * {1})")
+def _vscale(a, s):
+    return (a[0] * s, a[1] * s, a[2] * s)
+
+
+@inline("({0} * {1}[0], {0} * {1}[1], {0} * {1}[2])")
+def _svscale(s, a):
+    return (s * a[0], s * a[1], s * a[2])
 
 
 def _vector_op(op: str, lt: str, rt: str, ops) -> Callable:
     if lt == "vector" and rt == "vector":
         if op == "+":
-            return lambda a, b: (a[0] + b[0], a[1] + b[1], a[2] + b[2])
+            return _vadd
         if op == "-":
-            return lambda a, b: (a[0] - b[0], a[1] - b[1], a[2] - b[2])
+            return _vsub
         raise GroundingError(f"expected '+' or '-' between vectors, found '{op}'")
     if op == "*":
         if lt == "vector":
-            return lambda a, s: (a[0] * s, a[1] * s, a[2] * s)
-        return lambda s, a: (s * a[0], s * a[1], s * a[2])
+            return _vscale
+        return _svscale
     if op == "/" and lt == "vector":
         return lambda a, s: (ops.div(a[0], s), ops.div(a[1], s), ops.div(a[2], s))
     raise GroundingError(f"expected a vector operation, found vector '{op}' number")
-

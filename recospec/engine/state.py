@@ -34,6 +34,20 @@ def make_view(state: Mapping, keys, batched: bool) -> dict:
     return view
 
 
+def state_of_view(view: Mapping) -> dict:
+    """The nested plain-data state of a single state's view (the inverse of ``make_view``)."""
+    out: dict = {"pos": {}, "angle": {}, "grasp": {}, "contact": {}}
+    for key, value in view.items():
+        channel = key[0]
+        if channel == "pos":
+            out["pos"][key[1]] = list(value)
+        elif len(key) == 2:
+            out[channel][key[1]] = value
+        else:
+            out[channel].setdefault(key[1], {})[key[2]] = value
+    return out
+
+
 def _lookup(state: Mapping, channel: str, *names: str):
     table = state.get(channel)
     if not isinstance(table, Mapping):

@@ -9,7 +9,7 @@ budget per state is a few microseconds).
 from __future__ import annotations
 
 import math
-from collections.abc import Iterable
+from collections.abc import Iterable, Sequence
 
 import numpy as np
 
@@ -25,6 +25,7 @@ class ContactTable:
         self._bits = [0] * ngeom  # per geom: the bitmask of the groups it belongs to
         self._groups: dict[str, int] = {}
         self._pairs: list[tuple[int, int]] = []
+        self._nothing: tuple = ()  # touching() with no contact between groups
 
     def add_group(self, name: str, geoms: Iterable[int]) -> None:
         """Register ``name`` as the set ``geoms``; re-adding a name keeps the first definition."""
@@ -45,13 +46,14 @@ class ContactTable:
         pair = (self._groups[a], self._groups[b])
         if pair not in self._pairs:
             self._pairs.append(pair)
+            self._nothing = tuple(() for _ in self._pairs)
         return self._pairs.index(pair)
 
     @property
     def npairs(self) -> int:
         return len(self._pairs)
 
-    def touching(self, data) -> list[list[tuple[int, bool]]]:
+    def touching(self, data) -> Sequence[Sequence[tuple[int, bool]]]:
         """For every registered pair, the active contacts joining it: ``(row, forward)`` each.
 
         ``forward`` says the contact's geom1 is on side a; MuJoCo's normal points from geom1 to
@@ -62,14 +64,20 @@ class ContactTable:
         because ~10 contacts are cheaper so than in numpy.
         """
         bits = self._bits
-        found: list[list[tuple[int, bool]]] = [[] for _ in self._pairs]
         contacts = data.contact
-        excluded = np.asarray(contacts.exclude).tolist()
-        for row, (g1, g2) in enumerate(np.asarray(contacts.geom).tolist()):
-            x, y = bits[g1], bits[g2]
-            if not (x and y) or excluded[row]:
+        hits = [row for row, (g1, g2) in enumerate(contacts.geom.tolist()) if bits[g1] and bits[g2]]
+        if not hits:  # most steps: no contact joins two groups
+            return self._nothing
+        pairs = self._pairs
+        found: list[list[tuple[int, bool]]] = [[] for _ in pairs]
+        excluded = contacts.exclude.tolist()
+        geoms = contacts.geom
+        for row in hits:
+            if excluded[row]:
                 continue
-            for p, (a, b) in enumerate(self._pairs):
+            g1, g2 = geoms[row].tolist()
+            x, y = bits[g1], bits[g2]
+            for p, (a, b) in enumerate(pairs):
                 if x & a and y & b:
                     found[p].append((row, True))
                 elif x & b and y & a:
@@ -80,12 +88,12 @@ class ContactTable:
 def opposed(data, first: list[tuple[int, bool]], second: list[tuple[int, bool]], cos: float) -> bool:
     """Whether two pairs' summed contact normals (each from side a to b) are more than
     ``arccos(cos)`` apart: two fingers squeezing an object from opposite sides."""
-    normals = np.asarray(data.contact.frame)[:, :3].tolist()  # one copy, then plain floats
+    frame = data.contact.frame
     n1 = [0.0, 0.0, 0.0]
     n2 = [0.0, 0.0, 0.0]
     for contacts, acc in ((first, n1), (second, n2)):
         for row, fwd in contacts:
-            nx, ny, nz = normals[row]
+            nx, ny, nz = frame[row, :3].tolist()
             if fwd:
                 acc[0] += nx
                 acc[1] += ny

@@ -16,7 +16,7 @@ from typing import Any
 import numpy as np
 
 from recospec.engine.requirements import Requirements
-from recospec.errors import BindError, UsageError
+from recospec.errors import BindError, StateError, UsageError
 from recospec.gym.adapter import empty_state, required
 
 Index = int | slice | tuple[int, int]
@@ -97,6 +97,7 @@ class DictObsAdapter:
             (a, b, self.contact.get((a, b)) or self.contact[(b, a)]) for a, b in requirements.contact
         ]
         self._touched = [(e, self.touched[e]) for e in required(requirements, "touched")]
+        self._view_contact = [(("contact", *sorted((a, b))), fn) for a, b, fn in self._contact]
         self.requirements = requirements
 
     @staticmethod
@@ -152,3 +153,47 @@ class DictObsAdapter:
         for e, fn in self._touched:
             out["touched"][e] = fn(obs)
         return out
+
+    def view(self, env: Any = None, obs: Mapping[str, Any] | None = None) -> dict:
+        """A single observation's state as the engine's flat view (engine/state.py), keyed by
+        the reward's requirements: what :class:`~recospec.gym.RecoRewardWrapper` hands the
+        reward per step. The same numbers as :meth:`state`; a batched observation is refused
+        (the vector wrapper reads batched states)."""
+        if self.requirements is None:
+            raise UsageError("expected bind(env, reward.requirements) before view(), found none")
+        if obs is None:
+            raise UsageError("expected an observation dict (view(env, obs)), found None")
+        view: dict = {}
+        for e, key, ix in self._pos:
+            value = obs[key]
+            if type(value) is not np.ndarray or value.ndim != 1 or value.dtype.kind != "f":
+                value = np.asarray(value, dtype=np.float64)
+            xyz = value[..., ix].tolist()
+            if type(xyz) is not list or len(xyz) != 3:
+                raise StateError(f"expected pos of '{e}' of shape (3,) from a single "
+                                 f"observation, found {np.shape(xyz)}")
+            view["pos", e] = tuple(xyz)
+        for e, key, ix in self._angle:
+            view["angle", e] = _scalar("angle", e, np.asarray(obs[key], dtype=np.float64)[..., ix])
+        for g, o, fn in self._grasp:
+            view["grasp", g, o] = _scalar("grasp", f"{g}, {o}", fn(obs))
+        for key, fn in self._view_contact:
+            value = fn(obs)
+            if type(value) is not bool:
+                value = np.asarray(value, dtype=np.bool_)
+                if value.ndim != 0:
+                    raise StateError(f"expected contact of {key[1]}, {key[2]} as a scalar, "
+                                     f"found shape {value.shape}")
+                value = bool(value)
+            view[key] = value
+        return view
+
+
+def _scalar(channel: str, name: str, value: Any) -> float:
+    """One number of a single state (an int or float, or an array of one value)."""
+    if type(value) is float:
+        return value
+    arr = np.asarray(value, dtype=np.float64)
+    if arr.size != 1 or arr.ndim > 1:
+        raise StateError(f"expected {channel} of {name} as a scalar, found shape {arr.shape}")
+    return float(arr.reshape(()))

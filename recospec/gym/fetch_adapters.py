@@ -13,6 +13,7 @@ object_rot(11:14), object_velp(14:17), object_velr(17:20), grip_velp(20:23), gri
 
 from __future__ import annotations
 
+import math
 from collections.abc import Mapping
 from typing import Any
 
@@ -49,16 +50,24 @@ def fetch_mujoco_adapter() -> MujocoAdapter:
     )
 
 
-def fetch_grasp_from_obs(obs: Mapping[str, Any]) -> np.ndarray:
+def fetch_grasp_from_obs(obs: Mapping[str, Any]) -> float | np.ndarray:
     """Grasp quality from observations alone: 1 when both fingers are closed on something the
     block's width and the block sits between them, else 0. A stand-in where contacts are not
     observable; prefer :func:`fetch_mujoco_adapter` (finger contacts) when the sim is at hand.
     """
-    o = np.asarray(obs["observation"], dtype=np.float64)
-    fingers = o[..., slice(*GRIPPER_STATE)]
+    o = obs["observation"]
     lo, hi = _FINGER_ON_BLOCK
+    if getattr(o, "ndim", None) == 1:  # one observation (a single env's step): plain floats
+        left, right = o[slice(*GRIPPER_STATE)].tolist()
+        x, y, z = o[slice(*OBJECT_REL_POS)].tolist()
+        held = lo < left < hi and lo < right < hi and math.sqrt(x * x + y * y + z * z) < _CENTRED
+        return 1.0 if held else 0.0
+    o = np.asarray(o, dtype=np.float64)
+    fingers = o[..., slice(*GRIPPER_STATE)]
     closed_on_block = np.all((fingers > lo) & (fingers < hi), axis=-1)
-    centred = np.linalg.norm(o[..., slice(*OBJECT_REL_POS)], axis=-1) < _CENTRED
+    rel = o[..., slice(*OBJECT_REL_POS)]
+    x, y, z = rel[..., 0], rel[..., 1], rel[..., 2]
+    centred = np.sqrt(x * x + y * y + z * z) < _CENTRED  # summed as the single path sums
     return (closed_on_block & centred).astype(np.float64)
 
 

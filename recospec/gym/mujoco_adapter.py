@@ -22,7 +22,7 @@ import mujoco
 import numpy as np
 
 from recospec.engine.requirements import Requirements
-from recospec.errors import BindError, UsageError
+from recospec.errors import BindError, StateError, UsageError
 from recospec.gym.adapter import empty_state, required
 from recospec.gym.contact_table import ContactTable, geoms_of_bodies, opposed, subtree_bodies
 
@@ -223,23 +223,17 @@ class MujocoAdapter:
         return out
 
     def _plan(self, model, req: Requirements, bindings, fingers: list[list[int]]) -> None:
-        """Precompute index arrays so that :meth:`state` only copies numbers."""
-        self._pos_groups: dict[str, tuple[list[str], np.ndarray]] = {}
-        self._pos_calls: list[tuple[str, Callable]] = []
+        """Precompute what :meth:`view` reads, so that a state only copies numbers."""
         attr = {"body": "xpos", "site": "site_xpos", "joint": "xanchor", "geom": "geom_xpos"}
-        grouped: dict[str, list[tuple[str, int]]] = {}
+        self._pos_reads: list[tuple[str, str, int]] = []
+        self._pos_calls: list[tuple[str, Callable]] = []
         for e in req.pos:
             b = bindings[e]
             if isinstance(b, _Binding):
-                grouped.setdefault(attr[b.obj], []).append((e, b.id))
+                self._pos_reads.append((e, attr[b.obj], b.id))
             else:
                 self._pos_calls.append((e, b))
-        for field, items in grouped.items():
-            self._pos_groups[field] = ([e for e, _ in items], np.array([i for _, i in items]))
-        self._angle_names = list(req.angle)
-        self._angle_adr = np.array(
-            [int(model.jnt_qposadr[bindings[e].joint]) for e in req.angle], dtype=np.int64
-        )
+        self._angle_reads = [(e, int(model.jnt_qposadr[bindings[e].joint])) for e in req.angle]
         table = ContactTable(model.ngeom)
         for e, b in bindings.items():
             if isinstance(b, _Binding):
@@ -258,42 +252,70 @@ class MujocoAdapter:
             (g, o, [table.add_pair(f, o) for f in finger_names]) for g, o in req.grasp
         ]
         self._table = table
+        # the engine's view keys (engine/requirements.py): contact pairs sorted
+        self._view_contact = [(("contact", *sorted((a, b))), i) for a, b, i in self._contact_idx]
+        self._view_grasp = [(("grasp", g, o), idx) for g, o, idx in self._grasp_idx]
 
     # ---- states -------------------------------------------------------------------------
 
-    def _inner(self, env: Any) -> tuple[Any, Any]:
-        """(data, the object callables receive) for ``env``, remembered per env object, so a step
-        pays one dict lookup instead of walking the wrapper chain (sub-envs of a vector env
-        each get their own entry)."""
+    def _inner(self, env: Any) -> tuple[Any, Any, list, list]:
+        """(data, the object callables receive, position rows, angle reads) for ``env``,
+        remembered per env object, so a step pays one dict lookup instead of walking the
+        wrapper chain (sub-envs of a vector env each get their own entry). The rows are views
+        of ``mjData``'s arrays, whose memory MuJoCo never moves; each state copies them."""
         hit = self._inners.get(id(env))
         if hit is not None and hit[0] is env:
             return hit[1]
         if isinstance(env, mujoco.MjData):
-            inner = (env, env)
+            data, arg = env, env
         elif isinstance(env, tuple):
-            inner = (model_and_data(env)[1], env)
+            data, arg = model_and_data(env)[1], env
         else:
             unwrapped = getattr(env, "unwrapped", env)
-            inner = (model_and_data(unwrapped)[1], unwrapped)
+            data, arg = model_and_data(unwrapped)[1], unwrapped
+        rows = [(e, getattr(data, field)[ident]) for e, field, ident in self._pos_reads]
+        qpos = data.qpos
+        angles = [(e, qpos, adr) for e, adr in self._angle_reads]
+        inner = (data, arg, rows, angles)
         self._inners[id(env)] = (env, inner)
         return inner
+
+    def view(self, env: Any, obs: Any = None) -> dict:
+        """The current state as the engine's flat view (engine/state.py: ``make_view``), keyed
+        by the reward's requirements: what the wrappers hand the reward, without building the
+        nested state and reading it back. :meth:`state` is the same numbers, nested."""
+        if self.requirements is None:
+            raise UsageError("expected bind(env, reward.requirements) before view(), found none")
+        data, arg, rows, angles = self._inner(env)
+        view: dict = {}
+        for e, row in rows:
+            x, y, z = row.tolist()
+            view["pos", e] = (x, y, z)
+        for e, fn in self._pos_calls:
+            x, y, z = _xyz(e, fn(arg))
+            view["pos", e] = (x, y, z)
+        for e, qpos, adr in angles:
+            view["angle", e] = qpos.item(adr)
+        if self._table.npairs:
+            found = self._table.touching(data)
+            for key, i in self._view_contact:
+                view[key] = bool(found[i])
+            for key, idx in self._view_grasp:
+                view[key] = self._grasp(data, [found[i] for i in idx])
+        return view
 
     def state(self, env: Any, obs: Any = None) -> dict:
         """The current state of ``env`` (a MuJoCo env, an MjData or a (model, data) pair)."""
         if self.requirements is None:
             raise UsageError("expected bind(env, reward.requirements) before state(), found none")
-        data, inner = self._inner(env)
+        data, arg, rows, angles = self._inner(env)
         out = empty_state()
         pos = out["pos"]
-        for field, (names, ids) in self._pos_groups.items():
-            values = getattr(data, field)[ids]
-            for i, e in enumerate(names):
-                pos[e] = values[i]
+        for e, row in rows:
+            pos[e] = row.tolist()
         for e, fn in self._pos_calls:
-            pos[e] = np.array(fn(inner), dtype=np.float64)
-        if self._angle_names:
-            angles = data.qpos[self._angle_adr].tolist()
-            out["angle"] = dict(zip(self._angle_names, angles))
+            pos[e] = _xyz(e, fn(arg))
+        out["angle"] = {e: qpos.item(adr) for e, qpos, adr in angles}
         if self._table.npairs:
             found = self._table.touching(data)
             for a, b, i in self._contact_idx:
@@ -304,8 +326,16 @@ class MujocoAdapter:
         return out
 
     @staticmethod
-    def _grasp(data, fingers: list[list[tuple[int, bool]]]) -> float:
+    def _grasp(data, fingers: list[Sequence[tuple[int, bool]]]) -> float:
         touching = sum(1 for contacts in fingers if contacts)
         if len(fingers) != 2 or touching < 2:
             return touching / len(fingers)
         return 1.0 if opposed(data, fingers[0], fingers[1], _OPPOSED) else 0.5
+
+
+def _xyz(entity: str, value: Any) -> list[float]:
+    """A callable entity's position as three floats (shape (3,), else a StateError)."""
+    arr = np.asarray(value, dtype=np.float64)
+    if arr.shape != (3,):
+        raise StateError(f"expected pos of '{entity}' of shape (3,), found shape {arr.shape}")
+    return arr.tolist()

@@ -22,6 +22,7 @@ from typing import Any
 import gymnasium as gym
 import numpy as np
 
+from recospec.engine.state import state_of_view
 from recospec.errors import UsageError
 from recospec.gym.adapter import Adapter
 
@@ -29,7 +30,10 @@ TRIGGERS = ("reset", "manual")
 
 
 def action_as_residual(action: Any) -> np.ndarray:
-    """The default: the action the wrapper is stepped with is the residual action a_r."""
+    """The default: the action the wrapper is stepped with is the residual action a_r.
+
+    (The wrappers hand the action to the reward as it is when this is the residual: the
+    penalties read it in float64 either way.)"""
     return np.asarray(action, dtype=np.float64)
 
 
@@ -84,40 +88,60 @@ class RecoRewardWrapper(gym.Wrapper, gym.utils.RecordConstructorArgs):
         self.prefix = prefix
         adapter.bind(env, reward.requirements)
         self._state: dict | None = None
+        self._view: dict | None = None  # the last state as the adapter's flat view, if it has one
+        self._read_view = getattr(adapter, "view", None)
         self._active = False
+        self._keys = (f"{prefix}/env_reward", f"{prefix}/active")
 
     @property
     def state(self) -> dict | None:
-        """The adapter's state after the last reset or step (what the next step starts from)."""
+        """The adapter's state after the last reset or step (what the next step starts from);
+        made from the adapter's view when first asked for, so steps do not build it."""
+        if self._state is None and self._view is not None:
+            self._state = state_of_view(self._view)
         return self._state
 
     def trigger(self) -> None:
         """Start recovery now: measure the normalizers on the current state, clear the history."""
-        if self._state is None:
+        state = self.state
+        if state is None:
             raise UsageError("expected reset() before trigger(), found none")
-        self.compiled.reset(self._state)
+        self.compiled.reset(state)
         self._active = True
 
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
         obs, info = self.env.reset(seed=seed, options=options)
         self._state = self.adapter.state(self.env, obs)
+        self._view = None
         self._active = False
         if self.trigger_mode == "reset":
             self.trigger()
         return obs, {**info, f"{self.prefix}/active": self._active}
 
     def step(self, action):
-        if self._state is None:
+        """The env's step with the compiled reward. ``info`` is the env's own dictionary with
+        the ``reco/...`` entries added (in place, as gymnasium's wrappers add theirs)."""
+        if self._state is None and self._view is None:
             raise UsageError("expected reset() before step(), found none")
         obs, env_reward, terminated, truncated, info = self.env.step(action)
-        next_state = self.adapter.state(self.env, obs)
-        extra: dict[str, Any] = {f"{self.prefix}/env_reward": env_reward,
-                                 f"{self.prefix}/active": self._active}
-        reward = 0.0
-        if self._active:
-            a_r = None if self.residual is None else self.residual(action)
-            out = self.compiled.step(a_r, next_state)
-            reward = float(out.total)
-            extra.update(out.as_info(self.prefix))
-        self._state = next_state
-        return obs, reward, terminated, truncated, {**info, **extra}
+        env_key, active_key = self._keys
+        info[env_key] = env_reward
+        info[active_key] = self._active
+        read_view = self._read_view
+        if read_view is not None:
+            self._view, self._state = read_view(self.env, obs), None
+        else:
+            self._state = self.adapter.state(self.env, obs)
+        if not self._active:
+            return obs, 0.0, terminated, truncated, info
+        residual = self.residual
+        if residual is None:
+            a_r = None
+        else:
+            a_r = action if residual is action_as_residual else residual(action)
+        if read_view is not None:
+            out = self.compiled.step_view(a_r, self._view)
+        else:
+            out = self.compiled.step(a_r, self._state)
+        info.update(out.as_info(self.prefix))
+        return obs, float(out.total), terminated, truncated, info

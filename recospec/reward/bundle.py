@@ -18,6 +18,7 @@ from recospec.compiler.plan import Plan
 from recospec.engine.backends import ARRAY, SCALAR
 from recospec.engine.bound import Bound
 from recospec.engine.closures import Grounder
+from recospec.engine.fuse import fuse
 from recospec.engine.requirements import NO_REQUIREMENTS
 from recospec.engine.state import full_rows, make_view
 from recospec.lang import ir
@@ -67,6 +68,18 @@ class Bundle:
         self.slots = [s for b in bounds for s in b.triggers]
         self.latches = list(dict.fromkeys(s for b in bounds for s in b.latches))
         self.stages = len(plan.completions)
+        self.names = tuple(t.name for t in self.terms)
+        if backend is SCALAR:
+            # the per-step path (engine/fuse.py): every potential in one function, and per
+            # tracked stage (and `done`) every gate in one function, constants folded in
+            self.potentials = fuse([t.phi for t in self.terms], wrap=SCALAR.sanitize)
+            self._gate_rows = [
+                fuse([_gate_entry(t, u, self.stages) for t in self.terms], wrap=SCALAR.to_float)
+                for u in range(self.stages + 1)
+            ]
+            self._done = [None if c is None else fuse([c], wrap=bool) for c in self.completions]
+        # whether a step can move the stage (some completion) or update a memory (some latch)
+        self.advances = any(c is not None for c in self.completions)
 
     # ---- the trigger ------------------------------------------------------------------
 
@@ -85,6 +98,10 @@ class Bundle:
         return self.advance(np.full(size, u0, dtype=np.int64), view)
 
     # ---- one step ----------------------------------------------------------------------
+
+    def gates(self, u: int, view: dict) -> list[float]:
+        """Every term's gate in stage ``u`` on a single state: ``gate(t, u, view)`` for each."""
+        return self._gate_rows[u if self.stages else 0](view)
 
     def gate(self, term: BoundTerm, u, view: dict, size: int | None = None):
         """The term's gate in stage ``u`` (per row for a batch): 1 untracked, 0 once done."""
@@ -110,8 +127,8 @@ class Bundle:
         """The stage after a step: forward through each stage whose completion holds, in order."""
         if self.backend is SCALAR:
             while u < self.stages:
-                c = self.completions[u]
-                if c is None or not c.fn(next_view):
+                done = self._done[u]
+                if done is None or not done(next_view)[0]:
                     break
                 u += 1
             return u
@@ -127,3 +144,14 @@ class Bundle:
         """Every ``latched`` memory sees the state just scored."""
         for latch in self.latches:
             latch.update(next_view, self.backend)
+
+
+def _gate_entry(term: BoundTerm, u: int, stages: int):
+    """What :meth:`Bundle.gate` gives for ``term`` in stage ``u`` on a single state, as a
+    constant (1.0 untracked or always on, 0.0 off or done) or the bound gate."""
+    if not term.gates:
+        return 1.0
+    g = term.gates[u] if u < stages else OFF
+    if g is OFF:
+        return 0.0
+    return 1.0 if g is None else g

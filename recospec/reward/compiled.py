@@ -281,44 +281,47 @@ class CompiledReward:
 
     @staticmethod
     def _potentials(bundle: Bundle, view: dict) -> list[float]:
-        sanitize = SCALAR.sanitize
-        return [sanitize(t.phi.fn(view)) for t in bundle.terms]
+        try:
+            return bundle.potentials(view)
+        except KeyError as exc:  # a view missing a key the reward reads (make_view checks states)
+            raise StateError(f"expected {exc.args[0]!r} in the state view, found none") from None
 
     def _single(self, bundle: Bundle, view: dict, phis: list[float], action, next_view: dict,
                 next_phis: list[float]) -> RewardOutput:
-        ops = SCALAR
         u = self._u
-        nu = bundle.advance(u, next_view) if self.stage_names else u
+        names = self.stage_names
+        nu = bundle.advance(u, next_view) if names and bundle.advances else u
+        gates = bundle.gates(u, view)
         total = 0.0
-        terms: dict[str, TermValue] = {}
-        gates = [bundle.gate(t, u, view) for t in bundle.terms]
         if self.variant == "potential":
-            ngates = [bundle.gate(t, nu, next_view) for t in bundle.terms]
+            ngates = bundle.gates(nu, next_view)
             shares = _shares(bundle, u, gates, phis)
             nshares = _shares(bundle, nu, ngates, next_phis)
-            for t, phi, nphi, g, c, nc in zip(bundle.terms, phis, next_phis, gates, shares, nshares):
-                contribution = ops.sanitize(self.gamma * nc - c)
-                terms[t.name] = TermValue(phi, nphi, nphi - phi, g, contribution)
+            sanitize, gamma = SCALAR.sanitize, self.gamma
+            contributions = [sanitize(gamma * nc - c) for c, nc in zip(shares, nshares)]
+            for contribution in contributions:
                 total += contribution
-            staged = self.gamma * nu - u if self.stage_names else 0.0
-            rank, nrank = (u, nu) if self.stage_names else (0, 0)
+            staged = gamma * nu - u if names else 0.0
+            rank, nrank = (u, nu) if names else (0, 0)
             potential = (rank + sum(shares), nrank + sum(nshares))
         else:
             potential = None
-            for t, phi, nphi, g in zip(bundle.terms, phis, next_phis, gates):
-                contribution = g * (nphi - phi)
-                terms[t.name] = TermValue(phi, nphi, nphi - phi, g, contribution)
+            contributions = [g * (nphi - phi) for g, phi, nphi in zip(gates, phis, next_phis)]
+            for contribution in contributions:
                 total += contribution
-            staged = self._paid[nu] - self._paid[u] if self.stage_names else 0.0
+            staged = self._paid[nu] - self._paid[u] if names else 0.0
         total += staged
-        bundle.remember(next_view)
+        if bundle.latches:
+            bundle.remember(next_view)
         self._u = nu
-        penalties = self.penalties(action, batched=False)
-        for value in penalties.values():
-            total -= value
-        return RewardOutput(total=ops.sanitize(total), terms=terms, penalties=penalties,
-                            stage=self._stage_name(u), next_stage=self._stage_name(nu),
-                            stage_reward=staged, potential=potential)
+        penalties = None if action is None else self.penalties.single(action)
+        if penalties is not None:
+            for value in penalties:
+                total -= value
+        return RewardOutput.packed(
+            SCALAR.sanitize(total), bundle.names, phis, next_phis, gates, contributions,
+            penalties, names[u] if names else None, names[nu] if names else None, staged,
+            potential)
 
     def _stage_name(self, u):
         if not self.stage_names:
@@ -346,11 +349,34 @@ class CompiledReward:
             self._stream = next_state
             return out
         bundle = self._single_bundle()
-        if not isinstance(self._stream, tuple):
-            view = make_view(self._stream, bundle.keys, False)
-            self._stream = (view, self._potentials(bundle, view))
-        view, phis = self._stream
-        next_view = make_view(next_state, bundle.keys, False)
+        return self._step_single(bundle, action, make_view(next_state, bundle.keys, False))
+
+    def step_view(self, action, next_view: dict) -> RewardOutput:
+        """:meth:`step` on a single state already in the engine's flat view form
+        (``make_view``: ``("pos", e) -> (x, y, z)`` floats, numbers, bools), as an adapter's
+        ``view`` gives it: the wrappers' per-step path, which skips building and re-reading the
+        nested state. The view may hold more keys than the reward reads."""
+        if not self._ready or self._stream is None:
+            raise StateError("expected reset(trigger_state) before step(), found none")
+        if self._batched:
+            raise StateError("expected a batched state for a reward reset with a batch, "
+                             "found a single state's view")
+        bundle = self._single_bundle()
+        stream = self._stream
+        if stream.__class__ is not tuple:
+            view = make_view(stream, bundle.keys, False)
+            stream = (view, self._potentials(bundle, view))
+        next_phis = self._potentials(bundle, next_view)
+        out = self._single(bundle, stream[0], stream[1], action, next_view, next_phis)
+        self._stream = (next_view, next_phis)
+        return out
+
+    def _step_single(self, bundle: Bundle, action, next_view: dict) -> RewardOutput:
+        stream = self._stream
+        if stream.__class__ is not tuple:
+            view = make_view(stream, bundle.keys, False)
+            stream = (view, self._potentials(bundle, view))
+        view, phis = stream
         next_phis = self._potentials(bundle, next_view)
         out = self._single(bundle, view, phis, action, next_view, next_phis)
         self._stream = (next_view, next_phis)

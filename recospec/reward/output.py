@@ -3,10 +3,8 @@
 from __future__ import annotations
 
 import functools
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from typing import Any
-
-import numpy as np
 
 PENALTIES = ("residual", "smoothness", "action_delta", "sign_flip")
 
@@ -25,45 +23,90 @@ class TermValue:
     contribution: Any
 
 
-@dataclass
 class RewardOutput:
     """One evaluation. ``stage`` is the tracked stage the step was scored in, ``next_stage``
     the one the recovery is in after it (names for a single state, indices into
     ``CompiledReward.stage_names`` for a batch; None when no stage is tracked);
     ``stage_reward`` is what the stage machine paid in the step: in M4 the ``pays`` of every
-    stage completed, in the potential variant its stage part gamma * rank(u') - rank(u)."""
+    stage completed, in the potential variant its stage part gamma * rank(u') - rank(u).
 
-    total: Any
-    terms: dict[str, TermValue] = field(default_factory=dict)
-    penalties: dict[str, Any] = field(default_factory=dict)
-    stage: Any = None
-    next_stage: Any = None
-    stage_reward: Any = 0.0
-    potential: Any = None  # potential variant: (Phi(s, u), Phi(s', u')), else None
+    The reward builds it packed (one list per field, no per-term objects): ``terms`` and
+    ``penalties`` are dictionaries made on first use, and :meth:`as_info` reads the lists.
+    """
+
+    __slots__ = ("total", "stage", "next_stage", "stage_reward", "potential", "_names",
+                 "_fields", "_penalty_values", "_terms", "_penalties")
+
+    def __init__(self, total: Any, terms: dict[str, TermValue] | None = None,
+                 penalties: dict[str, Any] | None = None, stage: Any = None,
+                 next_stage: Any = None, stage_reward: Any = 0.0, potential: Any = None):
+        self.total = total
+        self.stage = stage
+        self.next_stage = next_stage
+        self.stage_reward = stage_reward
+        self.potential = potential  # potential variant: (Phi(s, u), Phi(s', u')), else None
+        self._terms = dict(terms or {})
+        self._names = tuple(self._terms)
+        self._fields = None
+        self._penalties = dict(penalties or {})
+        self._penalty_values = None
+
+    @classmethod
+    def packed(cls, total, names: tuple[str, ...], phis, next_phis, gates, contributions,
+               penalty_values, stage, next_stage, stage_reward, potential) -> RewardOutput:
+        """An output from per-term lists (in ``names`` order) and the penalties in
+        :data:`PENALTIES` order (None: no action, no penalties)."""
+        out = cls.__new__(cls)
+        out.total, out.stage, out.next_stage = total, stage, next_stage
+        out.stage_reward, out.potential = stage_reward, potential
+        out._names = names
+        out._fields = (phis, next_phis, gates, contributions)
+        out._terms = None
+        out._penalty_values = () if penalty_values is None else penalty_values
+        out._penalties = None
+        return out
+
+    @property
+    def terms(self) -> dict[str, TermValue]:
+        if self._terms is None:
+            phis, nphis, gates, contributions = self._fields
+            self._terms = {n: TermValue(p, q, q - p, g, c)
+                           for n, p, q, g, c in zip(self._names, phis, nphis, gates, contributions)}
+        return self._terms
+
+    @property
+    def penalties(self) -> dict[str, Any]:
+        if self._penalties is None:
+            self._penalties = dict(zip(PENALTIES, self._penalty_values))
+        return self._penalties
 
     def as_info(self, prefix: str = "reco") -> dict[str, Any]:
-        """Flat keys for a Gymnasium ``info`` dict (and TensorBoard)."""
-        info: dict[str, Any] = {_info_key(prefix, "total"): self.total}
-        for name, t in self.terms.items():
-            info[_info_key(prefix, "term", name, "delta")] = t.delta
-            info[_info_key(prefix, "term", name, "gate")] = t.gate
-            info[_info_key(prefix, "term", name, "contribution")] = t.contribution
-        for name, value in self.penalties.items():
-            info[_info_key(prefix, "penalty", name)] = value
-        if self.next_stage is not None:
-            info[_info_key(prefix, "stage")] = self.next_stage
-            info[_info_key(prefix, "stage_reward")] = self.stage_reward
-        return info
+        """Flat keys for a Gymnasium ``info`` dict (and TensorBoard): ``<prefix>/total``, per
+        term ``<prefix>/term/<k>/delta``, ``gate`` and ``contribution``, ``<prefix>/penalty/<name>``
+        and, when a stage is tracked, ``<prefix>/stage`` and ``<prefix>/stage_reward``.
+
+        Cheap enough for every step: the dictionary is built by a function made once per prefix
+        and set of terms and penalties (one dictionary display with constant keys)."""
+        staged = self.next_stage is not None
+        if self._fields is None:
+            terms = self._terms
+            fields = ([t.phi for t in terms.values()], [t.next_phi for t in terms.values()],
+                      [t.gate for t in terms.values()], [t.contribution for t in terms.values()])
+            penalties, names = tuple(self._penalties.values()), tuple(self._penalties)
+        else:
+            fields, penalties = self._fields, self._penalty_values
+            names = PENALTIES[: len(penalties)]
+        build = _info_builder(prefix, self._names, names, staged)
+        return build(self.total, *fields, penalties, self.next_stage, self.stage_reward)
 
     def to_json(self) -> dict:
         def plain(x):
-            return x.tolist() if isinstance(x, np.ndarray) else x
+            return x.tolist() if hasattr(x, "tolist") else x
 
         return {
             "total": plain(self.total),
             "terms": {
-                n: {k: plain(getattr(t, k)) for k in ("phi", "next_phi", "delta", "gate", "contribution")}
-                for n, t in self.terms.items()
+                n: {k: plain(getattr(t, k)) for k in TERM_FIELDS} for n, t in self.terms.items()
             },
             "penalties": {k: plain(v) for k, v in self.penalties.items()},
             "stage": plain(self.stage),
@@ -71,7 +114,36 @@ class RewardOutput:
             "stage_reward": plain(self.stage_reward),
         }
 
+    def __repr__(self) -> str:
+        return (f"RewardOutput(total={self.total!r}, terms={self.terms!r}, "
+                f"penalties={self.penalties!r}, stage={self.stage!r}, "
+                f"next_stage={self.next_stage!r}, stage_reward={self.stage_reward!r})")
 
-@functools.lru_cache(maxsize=4096)
-def _info_key(*parts: str) -> str:
-    return "/".join(parts)
+
+@functools.lru_cache(maxsize=256)
+def _info_builder(prefix: str, terms: tuple[str, ...], penalties: tuple[str, ...],
+                  staged: bool):
+    """``build(total, phis, next_phis, gates, contributions, penalties, stage, stage_reward)``
+    returning the info dictionary; its keys are literals of the generated function."""
+    n, k = len(terms), len(penalties)
+    items = [f"{f'{prefix}/total'!r}: total"]
+    for i, name in enumerate(terms):
+        items += (f"{f'{prefix}/term/{name}/delta'!r}: q{i} - p{i}",
+                  f"{f'{prefix}/term/{name}/gate'!r}: g{i}",
+                  f"{f'{prefix}/term/{name}/contribution'!r}: c{i}")
+    items += (f"{f'{prefix}/penalty/{name}'!r}: e{i}" for i, name in enumerate(penalties))
+    if staged:
+        items += (f"{f'{prefix}/stage'!r}: stage", f"{f'{prefix}/stage_reward'!r}: stage_reward")
+
+    def unpack(letter: str, count: int, source: str) -> str:
+        names = "".join(f"{letter}{i}, " for i in range(count))
+        return f"    {names}= {source}\n" if count else ""
+
+    source = ("def build(total, phis, next_phis, gates, contributions, penalties, stage, "
+              "stage_reward):\n"
+              + unpack("p", n, "phis") + unpack("q", n, "next_phis") + unpack("g", n, "gates")
+              + unpack("c", n, "contributions") + unpack("e", k, "penalties")
+              + "    return {" + ", ".join(items) + "}\n")
+    namespace: dict = {}
+    exec(compile(source, "<recospec info>", "exec"), namespace)
+    return namespace["build"]

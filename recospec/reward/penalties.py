@@ -14,8 +14,9 @@ from typing import Any
 
 import numpy as np
 
-from recospec.engine.backends import ARRAY, SCALAR
+from recospec.engine.backends import ARRAY, BIG, SCALAR
 from recospec.errors import StateError
+from recospec.reward.output import PENALTIES
 
 
 class ActionPenalties:
@@ -34,7 +35,7 @@ class ActionPenalties:
 
     def reset_rows(self, rows: np.ndarray) -> None:
         """Some rows of a batch were re-triggered: only their previous action is zeroed."""
-        if self._prev is not None:
+        if type(self._prev) is np.ndarray:
             prev = self._prev.copy()
             prev[rows] = 0.0
             self._prev = prev
@@ -43,26 +44,49 @@ class ActionPenalties:
         """The penalties of ``action`` (``{}`` for no action: a trace without actions)."""
         if action is None:
             return {}
+        if not batched:
+            return dict(zip(PENALTIES, self.single(action)))
         a = np.asarray(action, dtype=np.float64)
-        expected_ndim = 2 if batched else 1
-        if a.ndim != expected_ndim or (batched and a.shape[0] != n):
-            want = f"({n}, A)" if batched else "(A,)"
-            raise StateError(f"expected a residual action of shape {want}, found {a.shape}")
+        if a.ndim != 2 or a.shape[0] != n:
+            raise StateError(f"expected a residual action of shape ({n}, A), found {a.shape}")
         prev = self._prev
-        if prev is None or prev.shape != a.shape:
+        if type(prev) is not np.ndarray or prev.shape != a.shape:
             prev = np.zeros_like(a)
         self._prev = a.copy()
-        if batched:
-            return self._batch(a, prev)
+        return self._batch(a, prev)
+
+    def single(self, action) -> tuple[float, float, float, float]:
+        """The four penalties of one action, in :data:`PENALTIES` order, with Python floats.
+
+        The per-step path: the action is read once into floats (``tolist`` of a float array is
+        exact) and the previous one is kept as a list.
+        """
+        xs = action.tolist() if type(action) is np.ndarray and action.dtype.kind == "f" else None
+        if type(xs) is not list or (xs and type(xs[0]) is not float):  # not 1-D
+            a = np.asarray(action, dtype=np.float64)
+            if a.ndim != 1:
+                raise StateError(f"expected a residual action of shape (A,), found {a.shape}")
+            xs = a.tolist()
+        prev = self._prev
+        if type(prev) is not list or len(prev) != len(xs):
+            prev = [0.0] * len(xs)
+        self._prev = xs
         sq = d2 = d1 = 0.0
         flips = 0
-        for x, p in zip(a.tolist(), prev.tolist()):
+        for x, p in zip(xs, prev):
             sq += x * x
             d = x - p
             d2 += d * d
             d1 += abs(d)
-            flips += 1 if x * p < 0 else 0
-        return self._scaled(SCALAR.sanitize, sq, d2, d1, flips)
+            if x * p < 0:
+                flips += 1
+        out = (self.lambda1 * sq, self.lambda2 * d2, self.action_delta * d1,
+               self.sign_flip * flips)
+        for value in out:
+            if not -BIG <= value <= BIG:  # NaN or beyond the clip: sanitize all four
+                clean = SCALAR.sanitize
+                return tuple(clean(v) for v in out)
+        return out
 
     def _batch(self, a: np.ndarray, prev: np.ndarray) -> dict[str, Any]:
         n, dims = a.shape
@@ -81,9 +105,6 @@ class ActionPenalties:
         return self._scaled(ARRAY.sanitize, sq, d2, d1, flips)
 
     def _scaled(self, sanitize, sq, d2, d1, flips) -> dict[str, Any]:
-        return {
-            "residual": sanitize(self.lambda1 * sq),
-            "smoothness": sanitize(self.lambda2 * d2),
-            "action_delta": sanitize(self.action_delta * d1),
-            "sign_flip": sanitize(self.sign_flip * flips),
-        }
+        return dict(zip(PENALTIES, (sanitize(self.lambda1 * sq), sanitize(self.lambda2 * d2),
+                                    sanitize(self.action_delta * d1),
+                                    sanitize(self.sign_flip * flips))))
