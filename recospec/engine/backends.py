@@ -31,6 +31,7 @@ BIG = 1e12  # potentials and penalties are clipped to [-BIG, BIG]; NaN becomes 0
 
 class _Scalar:
     batched = False
+    name = "python"
 
     @staticmethod
     @inline(f"({{0}} / {{1}} if {{1}} >= {EPS!r} or {{1}} <= {-EPS!r} else {{_div}}({{0}}, {{1}}))")
@@ -91,7 +92,7 @@ class _Scalar:
             x = float(x)
         if -BIG <= x <= BIG:  # the common case in one comparison; NaN fails it
             return x
-        return 0.0 if x != x else BIG if x > 0 else -BIG
+        return 0.0 if math.isnan(x) else BIG if x > 0 else -BIG
 
 
 _Scalar.div.uses = {"_div": _Scalar.div}
@@ -99,7 +100,15 @@ _Scalar.sanitize.uses = {"_sanitize": _Scalar.sanitize}
 
 
 class _Array:
+    """numpy batches: every value an array with a leading dimension N (or a constant).
+
+    Beside the closures' operations, a batched backend gives the reward what it needs to hold
+    per-row state (stages, memories, results) in its own arrays; engine/torch_backend.py has
+    the same methods for torch tensors on any device.
+    """
+
     batched = True
+    name = "numpy"
 
     @staticmethod
     def div(a, b):
@@ -149,6 +158,131 @@ class _Array:
     def sanitize(x):
         x = np.asarray(x, dtype=np.float64)
         return np.where(np.isnan(x), 0.0, np.clip(x, -BIG, BIG))  # NaN -> 0, +-inf -> +-BIG
+
+    # ---- arrays the reward keeps per row ----------------------------------------------------
+    # ``like`` is a value of the batch (it says where new arrays live); numpy ignores it.
+
+    @staticmethod
+    def owns(x) -> bool:
+        return True
+
+    @staticmethod
+    def zeros(n: int, like=None):
+        return np.zeros(n)
+
+    @staticmethod
+    def ones(n: int, like=None):
+        return np.ones(n)
+
+    @staticmethod
+    def zeros_like(a):
+        return np.zeros_like(a)
+
+    @staticmethod
+    def stages(n: int, value: int, like=None):
+        return np.full(n, value, dtype=np.int64)
+
+    @staticmethod
+    def table(values, dtype: str = "float", like=None):
+        """A small lookup array (indexed by stage)."""
+        return np.asarray(values, dtype={"float": np.float64, "bool": bool, "int": np.int64}[dtype])
+
+    @staticmethod
+    def bools(x):
+        return np.asarray(x, dtype=bool)
+
+    @staticmethod
+    def floats(x):
+        return np.asarray(x, dtype=np.float64)
+
+    @staticmethod
+    def rows(x, size: int, like=None):
+        """``x`` as a float64 array of shape (size,): a constant is broadcast (and copied)."""
+        arr = np.asarray(x, dtype=np.float64)
+        if arr.shape != (size,):
+            arr = np.broadcast_to(arr, (size,)).copy()
+        return arr
+
+    @staticmethod
+    def pmax(a, b):
+        """Elementwise maximum that propagates NaN (``np.maximum``)."""
+        return np.maximum(a, b)
+
+    @staticmethod
+    def pmin(a, b):
+        return np.minimum(a, b)
+
+    @staticmethod
+    def present(u, stages: int) -> list[int]:
+        """The stages below ``stages`` that some row is in (numpy: the ones present)."""
+        return np.unique(u[u < stages]).tolist()
+
+    @staticmethod
+    def has(mask) -> bool:
+        """Whether any row is set (a numpy check is cheap; torch answers True, no sync)."""
+        return bool(np.any(mask))
+
+    @staticmethod
+    def all(mask) -> bool:
+        return bool(np.all(mask))
+
+    @staticmethod
+    def nonzero(mask) -> list[int]:
+        return np.flatnonzero(mask).tolist()
+
+    @staticmethod
+    def index(rows, like=None):
+        return np.asarray(rows, dtype=np.intp)
+
+    @staticmethod
+    def copy(x):
+        return np.array(x, copy=True)
+
+    @staticmethod
+    def columns(a):
+        """The columns of a 2-D array, each contiguous (rows summed in the scalar order)."""
+        return np.ascontiguousarray(np.asarray(a).T)
+
+    @staticmethod
+    def action(action, like=None):
+        return np.asarray(action, dtype=np.float64)
+
+    @staticmethod
+    def read(channel: str, key, raw, device=None):
+        """A batched state value as a view value: positions as three (N,) columns."""
+        return _read_array(channel, key, raw)
+
+    @staticmethod
+    def length(value) -> int:
+        return len(np.asarray(value))
+
+    @staticmethod
+    def take(x, index):
+        return np.asarray(x)[index]
+
+    @staticmethod
+    def merged(old, new, rows):
+        """``old`` with ``rows`` (an index array) taken from ``new``, as a new array."""
+        out = np.array(old, copy=True)
+        out[rows] = np.asarray(new)[rows]
+        return out
+
+
+class ShapeError(ValueError):
+    """A batched value of the wrong shape (engine/state.py turns it into a StateError)."""
+
+
+def _read_array(channel: str, key, raw):
+    if channel == "pos":
+        arr = np.asarray(raw, dtype=np.float64)
+        if arr.shape[-1:] != (3,) or arr.ndim != 2:
+            raise ShapeError(f"expected pos of '{key[1]}' of shape (N, 3), found shape {arr.shape}")
+        return (arr[:, 0], arr[:, 1], arr[:, 2])
+    arr = np.asarray(raw, dtype=np.bool_ if channel == "contact" else np.float64)
+    if arr.ndim != 1:
+        raise ShapeError(f"expected {channel} of {', '.join(key[1:])} as an (N,) array, "
+                         f"found shape {arr.shape}")
+    return arr
 
 
 SCALAR = _Scalar()

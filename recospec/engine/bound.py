@@ -85,11 +85,7 @@ class LatchSlot:
 
 
 def _as_bool(value: Value, ops) -> Value:
-    if getattr(ops, "batched", False):
-        import numpy as np
-
-        return np.asarray(value, dtype=bool)
-    return bool(value)
+    return ops.bools(value) if ops.batched else bool(value)
 
 
 def _const(value: Value, type_: str) -> Bound:

@@ -115,7 +115,7 @@ def fuse(items: Sequence[Bound | float], wrap: Callable | None = None) -> Callab
     body = "\n".join(w.lines)
     source = f"def fused(v):\n{body}\n    return [{', '.join(results)}]\n"
     namespace = dict(w.names)
-    exec(compile(source, "<recospec fused>", "exec"), namespace)
+    exec(compile(source, "<recospec fused>", "exec"), namespace)  # noqa: S102 - our own code
     fused = namespace["fused"]
     fused.source = source
     return fused

@@ -8,13 +8,37 @@ from __future__ import annotations
 
 from collections.abc import Mapping
 
-from recospec.engine.backends import np
+from recospec.engine.backends import ARRAY, ShapeError, np
 from recospec.engine.requirements import Key
+from recospec.engine.torch_backend import TORCH, is_tensor
 from recospec.errors import StateError
 
 
-def make_view(state: Mapping, keys, batched: bool) -> dict:
-    """Read exactly ``keys`` from a plain-data state into the flat form closures use."""
+def array_backend(state: Mapping | None):
+    """The batched backend a state's values call for: torch when its first leaf is a tensor
+    (a state whose leaves are torch tensors), numpy otherwise."""
+    leaf = first_leaf(state) if isinstance(state, Mapping) else None
+    return TORCH if is_tensor(leaf) else ARRAY
+
+
+def first_leaf(state: Mapping):
+    for channel in ("pos", "angle", "grasp", "contact"):
+        table = state.get(channel)
+        if isinstance(table, Mapping):
+            for value in table.values():
+                if isinstance(value, Mapping):
+                    for inner in value.values():
+                        return inner
+                else:
+                    return value
+    return None
+
+
+def make_view(state: Mapping, keys, batched: bool, backend=None, device=None) -> dict:
+    """Read exactly ``keys`` from a plain-data state into the flat form closures use.
+
+    A batch is read by ``backend`` (numpy unless given: ``array_backend`` chooses from the
+    state), onto ``device`` for torch."""
     if type(state) is not dict and not isinstance(state, Mapping):
         raise StateError(f"expected a state mapping, found {type(state).__name__}")
     view: dict = {}
@@ -29,8 +53,16 @@ def make_view(state: Mapping, keys, batched: bool) -> dict:
             fast = None if raw is None else _read_scalar_fast(key[0], raw)
             view[key] = fast if fast is not None else _read_key(state, key, False)
         return view
+    xp = ARRAY if backend is None else backend
     for key in keys:
-        view[key] = _read_key(state, key, batched)
+        raw = _lookup(state, key[0], *key[1:])
+        try:
+            view[key] = xp.read(key[0], key, raw, device)
+        except ShapeError as exc:
+            raise StateError(str(exc)) from None
+        except (TypeError, ValueError, RuntimeError) as exc:
+            raise StateError(f"expected numbers for {key[0]} of {', '.join(key[1:])}, "
+                             f"found {exc}") from None
     return view
 
 
@@ -67,30 +99,21 @@ def _lookup(state: Mapping, channel: str, *names: str):
 def _read_key(state: Mapping, key: Key, batched: bool):
     channel = key[0]
     raw = _lookup(state, channel, *key[1:])
-    if not batched:
-        fast = _read_scalar_fast(channel, raw)
-        if fast is not None:
-            return fast
+    fast = _read_scalar_fast(channel, raw)
+    if fast is not None:
+        return fast
     try:
         if channel == "pos":
             arr = np.asarray(raw, dtype=np.float64)
-            if arr.shape[-1:] != (3,) or arr.ndim != (2 if batched else 1):
-                raise StateError(
-                    f"expected pos of '{key[1]}' of shape {'(N, 3)' if batched else '(3,)'}, "
-                    f"found shape {arr.shape}"
-                )
-            if batched:
-                return (arr[:, 0], arr[:, 1], arr[:, 2])
+            if arr.shape != (3,):
+                raise StateError(f"expected pos of '{key[1]}' of shape (3,), found shape {arr.shape}")
             return (float(arr[0]), float(arr[1]), float(arr[2]))
         dtype = np.bool_ if channel == "contact" else np.float64
         arr = np.asarray(raw, dtype=dtype)
-        if arr.ndim != (1 if batched else 0):
+        if arr.ndim != 0:
             raise StateError(
-                f"expected {channel} of {', '.join(key[1:])} as {'an (N,) array' if batched else 'a scalar'}, "
-                f"found shape {arr.shape}"
+                f"expected {channel} of {', '.join(key[1:])} as a scalar, found shape {arr.shape}"
             )
-        if batched:
-            return arr
         return bool(arr) if dtype is np.bool_ else float(arr)
     except (TypeError, ValueError) as exc:
         raise StateError(f"expected numbers for {channel} of {', '.join(key[1:])}, found {exc}") from None
@@ -152,23 +175,14 @@ def _ndim(value) -> int:
 
 
 def full_rows(x, size: int) -> np.ndarray:
-    arr = np.asarray(x, dtype=np.float64)
-    if arr.shape != (size,):
-        arr = np.broadcast_to(arr, (size,)).copy()
-    return arr
+    return ARRAY.rows(x, size)
 
 
 def batch_len(state: Mapping) -> int:
-    for channel in ("pos", "angle", "grasp", "contact"):
-        table = state.get(channel)
-        if isinstance(table, Mapping):
-            for value in table.values():
-                if isinstance(value, Mapping):
-                    for inner in value.values():
-                        return len(np.asarray(inner))
-                else:
-                    return len(np.asarray(value))
-    raise StateError("expected a batched state with at least one value, found none")
+    leaf = first_leaf(state)
+    if leaf is None:
+        raise StateError("expected a batched state with at least one value, found none")
+    return int(leaf.shape[0]) if hasattr(leaf, "shape") else len(np.asarray(leaf))
 
 
 def _map_state(state: Mapping, fn) -> dict:
@@ -210,15 +224,23 @@ def _lookup_new(state: Mapping, channel: str, *names: str):
         raise StateError(f"expected '{channel}' of {'/'.join(names)} in the new trigger state") from None
 
 
-def _merged(old, new, rows: np.ndarray) -> np.ndarray:
-    out = np.array(old, copy=True)
-    out[rows] = np.asarray(new)[rows]
-    return out
+def _merged(old, new, rows):
+    if is_tensor(old) or is_tensor(new):
+        return TORCH.merged(old, new, rows)
+    return ARRAY.merged(old, new, rows)
+
+
+def to_host(state: Mapping) -> Mapping:
+    """A batch with torch tensors as numpy arrays (itself when it holds none)."""
+    if not is_tensor(first_leaf(state)):
+        return state
+    return _map_state(state, lambda v: v.cpu().numpy() if is_tensor(v) else v)
 
 
 def state_row(state: Mapping, i: int) -> dict:
-    return _map_state(state, lambda v: np.asarray(v)[i])
+    """Row ``i`` of a batch as a single state (a tensor's row is taken to the host)."""
+    return _map_state(state, lambda v: v[i].cpu().numpy() if is_tensor(v) else np.asarray(v)[i])
 
 
-def take_rows(state: Mapping, index: np.ndarray) -> dict:
-    return _map_state(state, lambda v: np.asarray(v)[index])
+def take_rows(state: Mapping, index) -> dict:
+    return _map_state(state, lambda v: TORCH.take(v, index) if is_tensor(v) else np.asarray(v)[index])

@@ -11,8 +11,6 @@ from __future__ import annotations
 import math
 from collections.abc import Iterable, Sequence
 
-import numpy as np
-
 from recospec.errors import BindError
 
 _MAX_GROUPS = 256  # one bit each in a Python int mask; a sanity bound, not a hard limit

@@ -16,6 +16,7 @@ from typing import Any
 import numpy as np
 
 from recospec.engine.requirements import Requirements
+from recospec.engine.torch_backend import TORCH, is_tensor
 from recospec.errors import BindError, StateError, UsageError
 from recospec.gym.adapter import empty_state, required
 
@@ -35,8 +36,17 @@ def _width(index: slice | int, size: int) -> int:
     return 1 if isinstance(index, int) else len(range(*index.indices(size)))
 
 
+def _floats(value: Any, ix: slice | int):
+    """``value[..., ix]`` as a float64 copy: numpy, or a torch tensor on its own device (a
+    batched env's observations stay where they are; the copy keeps the state from aliasing an
+    observation buffer the env reuses)."""
+    if is_tensor(value):
+        return TORCH.float_copy(value[..., ix])
+    return np.array(np.asarray(value)[..., ix], dtype=np.float64)
+
+
 class DictObsAdapter:
-    """States from observation dicts.
+    """States from observation dicts (numpy arrays, or torch tensors on any device).
 
     ``pos``: entity -> (obs key, slice of 3); ``angle``: entity -> (obs key, index);
     ``grasp``: (gripper, object) -> f(obs) in [0, 1]; ``contact``: (a, b) -> f(obs) -> bool;
@@ -142,9 +152,9 @@ class DictObsAdapter:
             raise UsageError("expected an observation dict (state(env, obs)), found None")
         out = empty_state()
         for e, key, ix in self._pos:
-            out["pos"][e] = np.array(np.asarray(obs[key])[..., ix], dtype=np.float64)
+            out["pos"][e] = _floats(obs[key], ix)
         for e, key, ix in self._angle:
-            value = np.asarray(obs[key], dtype=np.float64)[..., ix]
+            value = _floats(obs[key], ix)
             out["angle"][e] = value.reshape(value.shape[:-1]) if isinstance(ix, slice) else value
         for g, o, fn in self._grasp:
             out["grasp"].setdefault(g, {})[o] = fn(obs)

@@ -19,6 +19,7 @@ from typing import Any
 
 import numpy as np
 
+from recospec.engine.torch_backend import TORCH, is_tensor
 from recospec.gym.dict_adapter import DictObsAdapter
 from recospec.gym.mujoco_adapter import MujocoAdapter
 
@@ -62,13 +63,16 @@ def fetch_grasp_from_obs(obs: Mapping[str, Any]) -> float | np.ndarray:
         x, y, z = o[slice(*OBJECT_REL_POS)].tolist()
         held = lo < left < hi and lo < right < hi and math.sqrt(x * x + y * y + z * z) < _CENTRED
         return 1.0 if held else 0.0
-    o = np.asarray(o, dtype=np.float64)
+    tensor = is_tensor(o)
+    o = TORCH.to_float(o) if tensor else np.asarray(o, dtype=np.float64)
     fingers = o[..., slice(*GRIPPER_STATE)]
-    closed_on_block = np.all((fingers > lo) & (fingers < hi), axis=-1)
+    closed_on_block = ((fingers > lo) & (fingers < hi)).all(-1)
     rel = o[..., slice(*OBJECT_REL_POS)]
     x, y, z = rel[..., 0], rel[..., 1], rel[..., 2]
-    centred = np.sqrt(x * x + y * y + z * z) < _CENTRED  # summed as the single path sums
-    return (closed_on_block & centred).astype(np.float64)
+    squared = x * x + y * y + z * z  # summed as the single path sums
+    centred = (squared.sqrt() if tensor else np.sqrt(squared)) < _CENTRED
+    held = closed_on_block & centred
+    return TORCH.to_float(held) if tensor else held.astype(np.float64)
 
 
 def fetch_obs_adapter() -> DictObsAdapter:

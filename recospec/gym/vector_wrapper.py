@@ -26,26 +26,18 @@ import gymnasium as gym
 import numpy as np
 from gymnasium.vector import AutoresetMode, VectorEnv, VectorWrapper
 
+from recospec.engine.state import array_backend, first_leaf
+from recospec.engine.state import merge_rows as merge_state_rows
+from recospec.engine.torch_backend import is_tensor
 from recospec.errors import UsageError
 from recospec.gym.adapter import Adapter, stack_states
 from recospec.gym.reward_wrapper import action_as_residual
 
 
-def merge_rows(old: dict, new: dict, rows: np.ndarray) -> dict:
-    """``old`` with the batch rows where ``rows`` is True taken from ``new``."""
-    def pick(old_value, new_value):
-        a, b = np.asarray(old_value), np.asarray(new_value)
-        mask = rows.reshape((-1,) + (1,) * (a.ndim - 1))
-        return np.where(mask, b, a)
-
-    return {
-        channel: {
-            k: ({kk: pick(vv, new[channel][k][kk]) for kk, vv in v.items()}
-                if isinstance(v, dict) else pick(v, new[channel][k]))
-            for k, v in table.items()
-        }
-        for channel, table in old.items()
-    }
+def merge_rows(old: dict, new: dict, rows) -> dict:
+    """``old`` with the batch rows where ``rows`` (a boolean mask) is True taken from ``new``."""
+    xp = array_backend(old)
+    return merge_state_rows(old, new, xp.index(xp.nonzero(xp.bools(rows)), first_leaf(old)))
 
 
 class RecoRewardVectorWrapper(VectorWrapper):
@@ -89,63 +81,71 @@ class RecoRewardVectorWrapper(VectorWrapper):
         adapter.bind(self._sub_envs[0] if self._sub_envs else env, reward.requirements)
         self._state: dict | None = None
         self._trigger: dict | None = None
-        self._ended = np.zeros(self.num_envs, dtype=bool)
+        self._xp: Any = None  # the reward's batched backend, known from the first reset
+        self._ended: Any = None
 
     def _batched_state(self, obs) -> dict:
         if self._sub_envs is None:
             return self.adapter.state(self.env, obs)
         return stack_states([self.adapter.state(e) for e in self._sub_envs])
 
-    def _retrigger(self, rows: np.ndarray, state: dict) -> None:
+    def _retrigger(self, rows, state: dict) -> None:
         self._trigger = merge_rows(self._trigger, state, rows)
-        self.compiled.reset_rows(np.flatnonzero(rows), self._trigger)
+        self.compiled.reset_rows(self._xp.nonzero(rows), self._trigger)
 
     def reset(self, *, seed: int | list[int] | None = None, options: dict[str, Any] | None = None):
         mask = None if options is None else options.get("reset_mask")  # the env pops it
         obs, info = self.env.reset(seed=seed, options=options)
         state = self._batched_state(obs)
         if mask is not None and self._trigger is not None:
-            rows = np.asarray(mask, dtype=bool)
+            rows = self._xp.bools(mask)
             self._retrigger(rows, state)
             self._state = merge_rows(self._state, state, rows)
             self._ended[rows] = False
         else:
             self._trigger = self._state = state
             self.compiled.reset(state)
-            self._ended[:] = False
+            xp = self._xp = self.compiled._xp  # numpy, or torch for states of tensors
+            self._ended = xp.bools(xp.zeros(self.num_envs, self.compiled._device))
         return obs, info
 
     def step(self, actions):
+        """One step of every sub-env and one batched reward call (streaming: each batched state
+        is read once). Rewards, and the ``reco/...`` arrays in ``info``, are numpy arrays, or
+        tensors on the state's device for a state of torch tensors."""
         if self._state is None:
             raise UsageError("expected reset() before step(), found none")
+        xp = self._xp
         obs, env_rewards, terminated, truncated, info = self.env.step(actions)
         state = self._batched_state(obs)
-        restarted = self._ended.copy() if self.autoreset_mode == AutoresetMode.NEXT_STEP else None
-        done = np.logical_or(terminated, truncated)
+        next_step = self.autoreset_mode == AutoresetMode.NEXT_STEP
+        restarted = self._ended if next_step else None
+        done = xp.bools(terminated) | xp.bools(truncated)
         end_state = state
-        if self.autoreset_mode == AutoresetMode.SAME_STEP and done.any():
+        same_step = self.autoreset_mode == AutoresetMode.SAME_STEP and bool(done.any())
+        if same_step:
             final = self._final_obs(obs, info, done)
             end_state = merge_rows(state, self.adapter.state(self.env, final), done)
         a_r = None if self.residual is None else self.residual(actions)
-        out = self.compiled(self._state, a_r, end_state)
-        rewards = np.array(out.total, dtype=np.float64)
+        out = self.compiled.step(a_r, end_state)
+        rewards = xp.copy(out.total)
         extra = out.as_info(self.prefix)
-        valid = np.ones(self.num_envs, dtype=bool)
-        if restarted is not None and restarted.any():
+        valid = xp.bools(xp.ones(self.num_envs, rewards))
+        if restarted is not None and bool(restarted.any()):
             rewards[restarted] = 0.0
             valid = ~restarted
             self._retrigger(restarted, state)
-        if self.autoreset_mode == AutoresetMode.SAME_STEP and done.any():
+        if same_step:
             self._retrigger(done, state)
         self._ended = done
         self._state = state
         info = dict(info)
-        info[f"{self.prefix}/env_reward"] = np.asarray(env_rewards)
+        info[f"{self.prefix}/env_reward"] = (env_rewards if is_tensor(env_rewards)
+                                             else np.asarray(env_rewards))
         for key, value in extra.items():
-            value = np.asarray(value, dtype=np.float64)
-            info[key] = value if value.ndim else np.full(self.num_envs, value)  # constant gates
-        for key in (*extra, f"{self.prefix}/env_reward"):
+            info[key] = xp.floats(value)
             info[f"_{key}"] = valid
+        info[f"_{self.prefix}/env_reward"] = valid
         info[f"{self.prefix}/total"] = rewards
         return obs, rewards, terminated, truncated, info
 

@@ -12,15 +12,13 @@ from __future__ import annotations
 from collections.abc import Mapping
 from dataclasses import dataclass
 
-import numpy as np
-
 from recospec.compiler.plan import Plan
-from recospec.engine.backends import ARRAY, SCALAR
+from recospec.engine.backends import SCALAR
 from recospec.engine.bound import Bound
 from recospec.engine.closures import Grounder
 from recospec.engine.fuse import fuse
 from recospec.engine.requirements import NO_REQUIREMENTS
-from recospec.engine.state import full_rows, make_view
+from recospec.engine.state import make_view
 from recospec.lang import ir
 
 OFF = "off"  # a term's gate in a stage where it is off: it neither pays nor costs
@@ -83,19 +81,20 @@ class Bundle:
 
     # ---- the trigger ------------------------------------------------------------------
 
-    def measure(self, trigger_state: Mapping, *, batched: bool) -> None:
+    def measure(self, trigger_state: Mapping, *, batched: bool, device=None) -> None:
         """Measure the at_trigger values, reading only what they need from the trigger state."""
+        backend = self.backend if batched else None
         for slot in self.slots:
-            slot.measure(make_view(trigger_state, slot.inner.reads.keys, batched))
+            slot.measure(make_view(trigger_state, slot.inner.reads.keys, batched, backend, device))
 
-    def start(self, view: dict, u0: int, size: int | None = None):
+    def start(self, view: dict, u0: int, size: int | None = None, like=None):
         """The stage machine at the trigger: latches from the trigger state, then ``u0``
         advanced through every completion that already holds there."""
         for latch in self.latches:
             latch.reset(view, self.backend)
         if self.backend is SCALAR:
             return self.advance(u0, view)
-        return self.advance(np.full(size, u0, dtype=np.int64), view)
+        return self.advance(self.backend.stages(size, u0, like), view)
 
     # ---- one step ----------------------------------------------------------------------
 
@@ -103,7 +102,7 @@ class Bundle:
         """Every term's gate in stage ``u`` on a single state: ``gate(t, u, view)`` for each."""
         return self._gate_rows[u if self.stages else 0](view)
 
-    def gate(self, term: BoundTerm, u, view: dict, size: int | None = None):
+    def gate(self, term: BoundTerm, u, view: dict, size: int | None = None, like=None):
         """The term's gate in stage ``u`` (per row for a batch): 1 untracked, 0 once done."""
         if self.backend is SCALAR:
             if not term.gates:
@@ -112,15 +111,16 @@ class Bundle:
             if g is OFF:
                 return 0.0
             return 1.0 if g is None else SCALAR.to_float(g.fn(view))
+        xp = self.backend
         if not term.gates:
-            return np.ones(size)
-        out = np.zeros(size)
-        for i in np.unique(u[u < self.stages]).tolist():
+            return xp.ones(size, like)
+        out = xp.zeros(size, like)
+        for i in xp.present(u, self.stages):
             g = term.gates[i]
             if g is OFF:
                 continue
-            value = np.ones(size) if g is None else full_rows(ARRAY.to_float(g.fn(view)), size)
-            out = np.where(u == i, value, out)
+            value = xp.ones(size, like) if g is None else xp.rows(xp.to_float(g.fn(view)), size, like)
+            out = xp.where(u == i, value, out)
         return out
 
     def advance(self, u, next_view: dict):
@@ -132,12 +132,13 @@ class Bundle:
                     break
                 u += 1
             return u
+        xp = self.backend
         for i in range(self.stages):  # ascending: a row may complete several stages at once
             c = self.completions[i]
-            if c is None or not bool(np.any(u == i)):
+            if c is None or not xp.has(u == i):
                 continue
-            done = np.asarray(c.fn(next_view), dtype=bool)
-            u = np.where((u == i) & done, i + 1, u)
+            done = xp.bools(c.fn(next_view))
+            u = xp.where((u == i) & done, i + 1, u)
         return u
 
     def remember(self, next_view: dict) -> None:

@@ -12,8 +12,6 @@ from __future__ import annotations
 from collections.abc import Mapping
 from typing import Any
 
-import numpy as np
-
 from recospec.compiler.plan import Plan
 from recospec.compiler.roles import RoleSolver, needed_roles
 from recospec.compiler.vocabulary import vocabulary
@@ -23,26 +21,38 @@ from recospec.engine.bound import GroundingError
 from recospec.engine.closures import Grounder
 from recospec.engine.requirements import NO_REQUIREMENTS, Requirements
 from recospec.engine.state import (
+    array_backend,
     batch_len,
-    full_rows,
+    first_leaf,
     is_batched,
     make_view,
     merge_rows,
     state_row,
     take_rows,
+    to_host,
 )
-from recospec.errors import DescriptorError, StateError
+from recospec.errors import DescriptorError, StateError, UsageError
 from recospec.lang import ir
 from recospec.lang.analysis import reads_state
-from recospec.reward.bundle import OFF, Bundle
-from recospec.reward.output import TERM_FIELDS, RewardOutput, TermValue
+from recospec.reward import batch, single
+from recospec.reward.bundle import Bundle
+from recospec.reward.output import RewardOutput
 from recospec.reward.penalties import ActionPenalties
+
+BACKENDS = ("auto", "numpy", "torch")
 
 
 class CompiledReward:
     """A reward compiled from a spec and a descriptor. Call it as ``reward(s, a_r, s')``."""
 
-    def __init__(self, spec: ir.Spec, plan: Plan):
+    def __init__(self, spec: ir.Spec, plan: Plan, *, backend: str = "auto", device: Any = None):
+        if backend not in BACKENDS:
+            raise UsageError(f"expected a backend in {', '.join(BACKENDS)}, found {backend!r}")
+        self.backend = backend  # batches: "auto" (torch for tensor states), "numpy" or "torch"
+        self.device = device  # torch: where the reward's tensors live (default: the state's)
+        self._xp: Any = ARRAY
+        self._device: Any = None
+        self._paid_tables: dict = {}
         self.spec = spec
         self.plan = plan
         self.task = spec.tasks[plan.task]
@@ -63,7 +73,6 @@ class CompiledReward:
         self._paid = [0.0]
         for amount in plan.pays:
             self._paid.append(self._paid[-1] + float(amount))
-        self._paid_rows = np.asarray(self._paid)
         # roles whose filters read state are re-checked on every trigger, even when the static
         # check found a single candidate: the scene must show the failure the descriptor claims
         self._state_filtered = any(
@@ -74,7 +83,7 @@ class CompiledReward:
         self._candidates = self._candidate_assignments()
         self._probes = [Bundle(spec, self.task, plan, a, SCALAR) for a in self._candidates[:64]]
         self.requirements = self._union_requirements()
-        self._groups: list[tuple[np.ndarray | None, Bundle]] = []
+        self._groups: list[tuple[Any, Bundle]] = []  # (rows or None for all, bundle)
         self._bundles: dict[tuple, Bundle] = {}
         self._batched: bool | None = None
         self._trigger: Mapping | None = None
@@ -133,7 +142,7 @@ class CompiledReward:
     def _bundle(self, assignment: dict[str, str], backend) -> Bundle:
         """The terms grounded in ``assignment``, built once per assignment and backend: a reset
         re-measures their trigger values and memories, it does not ground them again."""
-        key = (tuple(sorted(assignment.items())), backend.batched)
+        key = (tuple(sorted(assignment.items())), backend.name)
         bundle = self._bundles.get(key)
         if bundle is None:
             if len(self._bundles) >= 256:
@@ -191,26 +200,30 @@ class CompiledReward:
             self._u = bundle.start(make_view(trigger_state, bundle.keys, False), u0)
             self._groups = [(None, bundle)]
         else:
+            xp = self._xp = self._array_backend(trigger_state)
             rows: dict[tuple, list[int]] = {}
             if not self.plan.deferred and self._state_filtered:
                 self._check_filters_batched(trigger_state)  # vectorized: one pass for N rows
                 rows[tuple(sorted(self._fixed.items()))] = []
             elif self.plan.deferred:
-                for i in range(batch_len(trigger_state)):
-                    assignment = self._resolve(state_row(trigger_state, i))
+                host = to_host(trigger_state)  # one copy of a device batch, then rows
+                for i in range(batch_len(host)):
+                    assignment = self._resolve(state_row(host, i))
                     rows.setdefault(tuple(sorted(assignment.items())), []).append(i)
             else:
                 rows[tuple(sorted(self._fixed.items()))] = []
             self._groups = []
             n = batch_len(trigger_state)
-            self._u = np.full(n, u0, dtype=np.int64)
+            like = self._device
+            self._u = xp.stages(n, u0, like)
             for key, idx in rows.items():
-                bundle = self._bundle(dict(key), ARRAY)
-                index = np.asarray(idx, dtype=np.intp)
+                bundle = self._bundle(dict(key), xp)
+                index = xp.index(idx, like)
                 sub = trigger_state if len(rows) == 1 else take_rows(trigger_state, index)
-                bundle.measure(sub, batched=True)
-                size = n if len(rows) == 1 else len(index)
-                start = bundle.start(make_view(sub, bundle.keys, True), u0, size)
+                bundle.measure(sub, batched=True, device=like)
+                size = n if len(rows) == 1 else len(idx)
+                view = make_view(sub, bundle.keys, True, xp, like)
+                start = bundle.start(view, u0, size, like)
                 if len(rows) == 1:
                     self._u = start
                 else:
@@ -223,25 +236,50 @@ class CompiledReward:
             self.penalties.reset()
         self._ready = True
 
+    def _array_backend(self, state: Mapping):
+        """The batched backend: from the trigger state's values (``backend="auto"``) or as
+        chosen; for torch, also where the reward's tensors live."""
+        if self.backend == "numpy":
+            self._device = None
+            return ARRAY
+        if self.backend == "auto" and array_backend(state) is ARRAY:
+            self._device = None
+            return ARRAY
+        from recospec.engine.torch_backend import TORCH, is_tensor
+
+        leaf = first_leaf(state)
+        self._device = self.device if self.device is not None else (
+            leaf.device if is_tensor(leaf) else None)
+        return TORCH
+
+    def _paid_table(self, xp, like):
+        """What M4 has paid before each stage, as a lookup table of the backend (per device)."""
+        key = (xp.name, str(like))
+        table = self._paid_tables.get(key)
+        if table is None:
+            table = self._paid_tables[key] = xp.table(self._paid, "float", like)
+        return table
+
     def _check_filters_batched(self, trigger_state: Mapping) -> None:
         """Statically resolved roles whose filters read state, checked on every batch row at once.
 
         A row whose scene does not satisfy a filter rejects exactly as a single trigger would.
         """
-        grounder = Grounder(self.spec, self.task, ARRAY)
+        xp = self._xp
+        grounder = Grounder(self.spec, self.task, xp)
         ok = None
         for name in needed_roles(self._failure, self._needed):
             role = self._failure.role(name)
             if role is None or role.where is None or not reads_state(self.spec, role.where):
                 continue
             bound = grounder.bind(role.where, self._fixed)
-            view = make_view(trigger_state, bound.reads.keys, True)
+            view = make_view(trigger_state, bound.reads.keys, True, xp, self._device)
             for slot in bound.triggers:
                 slot.measure(view)
-            verdict = np.asarray(bound.fn(view), dtype=bool)
+            verdict = xp.bools(bound.fn(view))
             ok = verdict if ok is None else ok & verdict
-        if ok is not None and not bool(np.all(ok)):
-            bad = int(np.flatnonzero(~ok)[0])
+        if ok is not None and not xp.all(ok):
+            bad = xp.nonzero(~ok)[0]
             self._resolve(state_row(trigger_state, bad))  # raises the rejection for that row
 
     @property
@@ -270,8 +308,8 @@ class CompiledReward:
         bundle = self._single_bundle()
         view = make_view(state, bundle.keys, False)
         next_view = make_view(next_state, bundle.keys, False)
-        return self._single(bundle, view, self._potentials(bundle, view), action, next_view,
-                            self._potentials(bundle, next_view))
+        return single.evaluate(self, bundle, view, single.potentials(bundle, view), action, next_view,
+                            single.potentials(bundle, next_view))
 
     def _single_bundle(self) -> Bundle:
         bundle = self._groups[0][1]
@@ -279,55 +317,11 @@ class CompiledReward:
             raise StateError("expected a batched state: the reward was reset with a batch")
         return bundle
 
-    @staticmethod
-    def _potentials(bundle: Bundle, view: dict) -> list[float]:
-        try:
-            return bundle.potentials(view)
-        except KeyError as exc:  # a view missing a key the reward reads (make_view checks states)
-            raise StateError(f"expected {exc.args[0]!r} in the state view, found none") from None
-
-    def _single(self, bundle: Bundle, view: dict, phis: list[float], action, next_view: dict,
-                next_phis: list[float]) -> RewardOutput:
-        u = self._u
-        names = self.stage_names
-        nu = bundle.advance(u, next_view) if names and bundle.advances else u
-        gates = bundle.gates(u, view)
-        total = 0.0
-        if self.variant == "potential":
-            ngates = bundle.gates(nu, next_view)
-            shares = _shares(bundle, u, gates, phis)
-            nshares = _shares(bundle, nu, ngates, next_phis)
-            sanitize, gamma = SCALAR.sanitize, self.gamma
-            contributions = [sanitize(gamma * nc - c) for c, nc in zip(shares, nshares)]
-            for contribution in contributions:
-                total += contribution
-            staged = gamma * nu - u if names else 0.0
-            rank, nrank = (u, nu) if names else (0, 0)
-            potential = (rank + sum(shares), nrank + sum(nshares))
-        else:
-            potential = None
-            contributions = [g * (nphi - phi) for g, phi, nphi in zip(gates, phis, next_phis)]
-            for contribution in contributions:
-                total += contribution
-            staged = self._paid[nu] - self._paid[u] if names else 0.0
-        total += staged
-        if bundle.latches:
-            bundle.remember(next_view)
-        self._u = nu
-        penalties = None if action is None else self.penalties.single(action)
-        if penalties is not None:
-            for value in penalties:
-                total -= value
-        return RewardOutput.packed(
-            SCALAR.sanitize(total), bundle.names, phis, next_phis, gates, contributions,
-            penalties, names[u] if names else None, names[nu] if names else None, staged,
-            potential)
-
     def _stage_name(self, u):
         if not self.stage_names:
             return None
-        if isinstance(u, np.ndarray):
-            return u.copy()
+        if self._batched:
+            return self._xp.copy(u)
         return self.stage_names[u]
 
     @property
@@ -345,8 +339,11 @@ class CompiledReward:
         if not self._ready or self._stream is None:
             raise StateError("expected reset(trigger_state) before step(), found none")
         if self._batched:
-            out = self(self._stream, action, next_state)
-            self._stream = next_state
+            stream = self._stream
+            state, cached = stream if isinstance(stream, tuple) else (stream, None)
+            self._check_batch(state, next_state)
+            out, views = batch.evaluate(self, state, action, next_state, cached)
+            self._stream = (next_state, views) if views is not None else next_state
             return out
         bundle = self._single_bundle()
         return self._step_single(bundle, action, make_view(next_state, bundle.keys, False))
@@ -365,9 +362,9 @@ class CompiledReward:
         stream = self._stream
         if stream.__class__ is not tuple:
             view = make_view(stream, bundle.keys, False)
-            stream = (view, self._potentials(bundle, view))
-        next_phis = self._potentials(bundle, next_view)
-        out = self._single(bundle, stream[0], stream[1], action, next_view, next_phis)
+            stream = (view, single.potentials(bundle, view))
+        next_phis = single.potentials(bundle, next_view)
+        out = single.evaluate(self, bundle, stream[0], stream[1], action, next_view, next_phis)
         self._stream = (next_view, next_phis)
         return out
 
@@ -375,80 +372,22 @@ class CompiledReward:
         stream = self._stream
         if stream.__class__ is not tuple:
             view = make_view(stream, bundle.keys, False)
-            stream = (view, self._potentials(bundle, view))
+            stream = (view, single.potentials(bundle, view))
         view, phis = stream
-        next_phis = self._potentials(bundle, next_view)
-        out = self._single(bundle, view, phis, action, next_view, next_phis)
+        next_phis = single.potentials(bundle, next_view)
+        out = single.evaluate(self, bundle, view, phis, action, next_view, next_phis)
         self._stream = (next_view, next_phis)
         return out
 
     def _evaluate_batch(self, state, action, next_state) -> RewardOutput:
-        n = batch_len(state)
-        potential = self.variant == "potential"
-        ops = ARRAY
-        names = [t.name for t in self.plan.terms]
-        fields: dict[str, dict[str, np.ndarray]] = {k: {} for k in TERM_FIELDS}
-        total = np.zeros(n)
-        u_all = self._u
-        nu_all = u_all.copy()
-        staged_all = np.zeros(n)
-        phi_all, nphi_all = (np.zeros(n), np.zeros(n)) if potential else (None, None)
-        for index, bundle in self._groups:
-            if bundle.backend is not ARRAY:
-                raise StateError("expected a single state: the reward was reset with one")
-            sub_s = state if index is None else take_rows(state, index)
-            sub_n = next_state if index is None else take_rows(next_state, index)
-            view, next_view = make_view(sub_s, bundle.keys, True), make_view(sub_n, bundle.keys, True)
-            size = n if index is None else len(index)
-            u = u_all if index is None else u_all[index]
-            nu = bundle.advance(u, next_view) if self.stage_names else u
-            phis = [full_rows(ops.sanitize(t.phi.fn(view)), size) for t in bundle.terms]
-            nphis = [full_rows(ops.sanitize(t.phi.fn(next_view)), size) for t in bundle.terms]
-            gates = [bundle.gate(t, u, view, size) for t in bundle.terms]
-            sub_total = np.zeros(size)
-            if potential:
-                ngates = [bundle.gate(t, nu, next_view, size) for t in bundle.terms]
-                shares = _shares(bundle, u, gates, phis, size)
-                nshares = _shares(bundle, nu, ngates, nphis, size)
-                contributions = [ops.sanitize(self.gamma * nc - c) for c, nc in zip(shares, nshares)]
-                rank, nrank = (u, nu) if self.stage_names else (np.zeros(size), np.zeros(size))
-                sub_phi, sub_nphi = rank + _sum(shares, size), nrank + _sum(nshares, size)
-                if index is None:
-                    phi_all, nphi_all = sub_phi, sub_nphi
-                else:
-                    phi_all[index], nphi_all[index] = sub_phi, sub_nphi
-            else:
-                contributions = [g * (nphi - phi) for g, phi, nphi in zip(gates, phis, nphis)]
-            for t, phi, nphi, gate, contribution in zip(bundle.terms, phis, nphis, gates,
-                                                         contributions):
-                sub_total = sub_total + contribution
-                for key, value in (("phi", phi), ("next_phi", nphi), ("delta", nphi - phi),
-                                   ("gate", gate), ("contribution", contribution)):
-                    if index is None:
-                        fields[key][t.name] = value
-                    else:
-                        fields[key].setdefault(t.name, np.zeros(n))[index] = value
-            if not self.stage_names:
-                staged = np.zeros(size)
-            elif potential:
-                staged = self.gamma * nu - u
-            else:
-                staged = self._paid_rows[nu] - self._paid_rows[u]
-            sub_total = sub_total + staged
-            bundle.remember(next_view)
-            if index is None:
-                total, nu_all, staged_all = sub_total, nu, staged
-            else:
-                total[index], nu_all[index], staged_all[index] = sub_total, nu, staged
-        self._u = nu_all
-        terms = {nm: TermValue(*(fields[k][nm] for k in TERM_FIELDS)) for nm in names}
-        penalties = self.penalties(action, batched=True, n=n)
-        for value in penalties.values():
-            total = total - value
-        return RewardOutput(total=ops.sanitize(total), terms=terms, penalties=penalties,
-                            stage=self._stage_name(u_all), next_stage=self._stage_name(nu_all),
-                            stage_reward=staged_all,
-                            potential=(phi_all, nphi_all) if potential else None)
+        self._check_batch(state, next_state)
+        return batch.evaluate(self, state, action, next_state)[0]
+
+    def _check_batch(self, state, next_state) -> None:
+        if (self._xp is not ARRAY and self.backend == "auto"
+                and array_backend(next_state) is not self._xp):
+            raise StateError("expected a state of torch tensors, as at reset, found numpy "
+                             "values (pass backend='torch' to read them as tensors)")
 
     def reset_rows(self, rows, trigger_state: Mapping) -> None:
         """Re-trigger some rows of a batched reward (sub-envs of a vector env that reset).
@@ -459,72 +398,20 @@ class CompiledReward:
         """
         if not self._batched or self._trigger is None:
             raise StateError("expected a batched reward reset with a batch, found a single one")
-        rows = np.asarray(rows, dtype=np.intp)
+        xp = self._xp
+        rows = xp.index(rows, self._device)
         merged = merge_rows(self._trigger, trigger_state, rows)
         stream = self._stream
-        stage, latches = self._u.copy(), self._latch_rows()
+        state = stream[0] if isinstance(stream, tuple) else stream
+        stage, latches = xp.copy(self._u), batch.latch_rows(self)
         self._install(merged, keep_history=True)
-        keep = np.ones(len(self._u), dtype=bool)
+        keep = xp.bools(xp.ones(len(self._u), self._device))
         keep[rows] = False
-        self._u = np.where(keep, stage, self._u)
-        self._restore_latch_rows(latches, keep)
-        self._stream = merge_rows(stream, trigger_state, rows) if isinstance(stream, Mapping) else stream
-        self.penalties.reset_rows(rows)
-
-    def _latch_rows(self) -> list[np.ndarray]:
-        """Each latch's memory over the whole batch (slots in bundle order)."""
-        n = len(self._u)
-        out: list[np.ndarray] = []
-        for index, bundle in self._groups:
-            for i, latch in enumerate(bundle.latches):
-                if i == len(out):
-                    out.append(np.zeros(n, dtype=bool))
-                if index is None:
-                    out[i] = np.asarray(latch.seen, dtype=bool).copy()
-                else:
-                    out[i][index] = latch.seen
-        return out
-
-    def _restore_latch_rows(self, saved: list[np.ndarray], keep: np.ndarray) -> None:
-        for index, bundle in self._groups:
-            for i, latch in enumerate(bundle.latches[: len(saved)]):
-                rows = slice(None) if index is None else index
-                latch.seen = np.where(keep[rows], saved[i][rows], latch.seen)
-
-
-def _shares(bundle: Bundle, u, gates, phis, size: int | None = None) -> list:
-    """Each term's share of progress within stage ``u`` (potential variant): its gated
-    potential clipped to [0, 1], over the number of terms on in that stage; 0 when off."""
-    stages = bundle.stages
-    if size is None:
-        if stages and u >= stages:
-            return [0.0] * len(phis)
-        on = [not (t.gates and t.gates[u] is OFF) for t in bundle.terms]
-        count = sum(on)
-        return [min(max(g * phi, 0.0), 1.0) / count if o else 0.0
-                for o, g, phi in zip(on, gates, phis)]
-    live = u < stages if stages else np.ones(size, dtype=bool)
-    on = [live & (_on_rows(t, u, stages) if t.gates else True) for t in bundle.terms]
-    count = np.zeros(size)
-    for o in on:
-        count = count + o
-    safe = np.maximum(count, 1.0)
-    return [np.where(o, np.minimum(np.maximum(g * phi, 0.0), 1.0) / safe, 0.0)
-            for o, g, phi in zip(on, gates, phis)]
-
-
-def _sum(values: list, size: int) -> np.ndarray:
-    """Sum in list order (the scalar path's order, so a row equals its single evaluation)."""
-    total = np.zeros(size)
-    for v in values:
-        total = total + v
-    return total
-
-
-def _on_rows(term, u: np.ndarray, stages: int) -> np.ndarray:
-    off = np.array([g is OFF for g in term.gates] + [True], dtype=bool)
-    return ~off[np.minimum(u, stages)]
-
+        self._u = xp.where(keep, stage, self._u)
+        batch.restore_latch_rows(self, latches, keep)
+        # the re-triggered rows' potentials change with their trigger: nothing cached is kept
+        self._stream = merge_rows(state, trigger_state, rows) if isinstance(state, Mapping) else state
+        self.penalties.reset_rows(rows, xp)
 
 def _completion_roles(failure: ir.FailureDecl, plan: Plan) -> set[str]:
     """The roles the tracked completions name (they must be settled like the terms' roles)."""

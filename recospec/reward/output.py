@@ -34,8 +34,8 @@ class RewardOutput:
     ``penalties`` are dictionaries made on first use, and :meth:`as_info` reads the lists.
     """
 
-    __slots__ = ("total", "stage", "next_stage", "stage_reward", "potential", "_names",
-                 "_fields", "_penalty_values", "_terms", "_penalties")
+    __slots__ = ("_fields", "_names", "_penalties", "_penalty_values", "_terms", "next_stage",
+                 "potential", "stage", "stage_reward", "total")
 
     def __init__(self, total: Any, terms: dict[str, TermValue] | None = None,
                  penalties: dict[str, Any] | None = None, stage: Any = None,
@@ -145,5 +145,5 @@ def _info_builder(prefix: str, terms: tuple[str, ...], penalties: tuple[str, ...
               + unpack("c", n, "contributions") + unpack("e", k, "penalties")
               + "    return {" + ", ".join(items) + "}\n")
     namespace: dict = {}
-    exec(compile(source, "<recospec info>", "exec"), namespace)
+    exec(compile(source, "<recospec info>", "exec"), namespace)  # noqa: S102 - our own code
     return namespace["build"]

@@ -33,10 +33,11 @@ class ActionPenalties:
         """A new trigger: the previous action is zero again."""
         self._prev = None
 
-    def reset_rows(self, rows: np.ndarray) -> None:
+    def reset_rows(self, rows, xp=ARRAY) -> None:
         """Some rows of a batch were re-triggered: only their previous action is zeroed."""
-        if type(self._prev) is np.ndarray:
-            prev = self._prev.copy()
+        prev = self._prev
+        if prev is not None and type(prev) is not list:
+            prev = xp.copy(prev)
             prev[rows] = 0.0
             self._prev = prev
 
@@ -44,16 +45,34 @@ class ActionPenalties:
         """The penalties of ``action`` (``{}`` for no action: a trace without actions)."""
         if action is None:
             return {}
-        if not batched:
-            return dict(zip(PENALTIES, self.single(action)))
-        a = np.asarray(action, dtype=np.float64)
+        values = self.batch(action, n, ARRAY) if batched else self.single(action)
+        return dict(zip(PENALTIES, values))
+
+    def batch(self, action, n: int, xp=ARRAY, like=None) -> tuple:
+        """The four penalties of a batch of actions (N, A), in :data:`PENALTIES` order, on the
+        backend ``xp``; () for no action."""
+        if action is None:
+            return ()
+        a = xp.action(action, like)
         if a.ndim != 2 or a.shape[0] != n:
-            raise StateError(f"expected a residual action of shape ({n}, A), found {a.shape}")
+            raise StateError(f"expected a residual action of shape ({n}, A), found {tuple(a.shape)}")
         prev = self._prev
-        if type(prev) is not np.ndarray or prev.shape != a.shape:
-            prev = np.zeros_like(a)
-        self._prev = a.copy()
-        return self._batch(a, prev)
+        if (prev is None or type(prev) is list or not xp.owns(prev)
+                or tuple(prev.shape) != tuple(a.shape)):
+            prev = xp.zeros_like(a)
+        self._prev = xp.copy(a)
+        columns, prev_columns = xp.columns(a), xp.columns(prev)
+        sq, d2, d1, flips = (xp.zeros(n, a) for _ in range(4))
+        for i in range(a.shape[1]):  # summed in the same order as the scalar path
+            x, p = columns[i], prev_columns[i]
+            d = x - p
+            sq = sq + x * x
+            d2 = d2 + d * d
+            d1 = d1 + xp.absolute(d)
+            flips = flips + (x * p < 0)
+        clean = xp.sanitize
+        return (clean(self.lambda1 * sq), clean(self.lambda2 * d2),
+                clean(self.action_delta * d1), clean(self.sign_flip * flips))
 
     def single(self, action) -> tuple[float, float, float, float]:
         """The four penalties of one action, in :data:`PENALTIES` order, with Python floats.
@@ -87,24 +106,3 @@ class ActionPenalties:
                 clean = SCALAR.sanitize
                 return tuple(clean(v) for v in out)
         return out
-
-    def _batch(self, a: np.ndarray, prev: np.ndarray) -> dict[str, Any]:
-        n, dims = a.shape
-        sq = np.zeros(n)
-        d2 = np.zeros(n)
-        d1 = np.zeros(n)
-        flips = np.zeros(n)
-        columns, prev_columns = np.ascontiguousarray(a.T), np.ascontiguousarray(prev.T)
-        for i in range(dims):  # summed in the same order as the scalar path
-            x, p = columns[i], prev_columns[i]
-            d = x - p
-            sq = sq + x * x
-            d2 = d2 + d * d
-            d1 = d1 + np.abs(d)
-            flips = flips + (x * p < 0)
-        return self._scaled(ARRAY.sanitize, sq, d2, d1, flips)
-
-    def _scaled(self, sanitize, sq, d2, d1, flips) -> dict[str, Any]:
-        return dict(zip(PENALTIES, (sanitize(self.lambda1 * sq), sanitize(self.lambda2 * d2),
-                                    sanitize(self.action_delta * d1),
-                                    sanitize(self.sign_flip * flips))))

@@ -1,0 +1,278 @@
+"""The array backend on torch tensors: the same closures over batches on any device.
+
+Every operation has the numpy backend's semantics (engine/backends.py, ``_Array``): the EPS
+division rule, NaN -> 0 and +-inf -> +-1e12 in ``sanitize``, ``maximum`` as ``a >= b ? a : b``,
+in float64. Results stay on the device of the state's tensors; nothing is copied to the host
+per step (``present`` and ``has`` answer without a device sync, so stage tracking evaluates every
+stage's gate and completion and selects per row).
+
+torch is optional: this module imports it on first use, and :func:`is_tensor` answers without
+importing it (no state can hold a tensor before torch is imported).
+"""
+
+from __future__ import annotations
+
+import math
+import sys
+from typing import Any
+
+from recospec.engine.backends import ARRAY, BIG, EPS, ShapeError
+
+
+def _torch():
+    import torch
+
+    return torch
+
+
+def is_tensor(x: Any) -> bool:
+    """Whether ``x`` is a torch tensor; never imports torch."""
+    torch = sys.modules.get("torch")
+    return torch is not None and isinstance(x, torch.Tensor)
+
+
+def _plain(x):
+    """A numpy scalar or 0-d array (a constant folded by the numpy rules) as a Python value."""
+    return x.item() if hasattr(x, "item") and getattr(x, "ndim", 0) == 0 else x
+
+
+class _Torch:
+    batched = True
+    name = "torch"
+
+    # ---- the closures' operations -----------------------------------------------------------
+    # Constants (Python numbers) follow the numpy backend exactly, as Python values; a tensor
+    # operand makes the result a tensor on its device.
+
+    @staticmethod
+    def _f64(x):
+        torch = _torch()
+        return x if x.dtype == torch.float64 else x.to(torch.float64)
+
+    def div(self, a, b):
+        if not is_tensor(b):
+            if not is_tensor(a):
+                return _plain(ARRAY.div(a, b))
+            b = float(b)
+            if not (b >= EPS or b <= -EPS):  # the numpy rule: |b| < EPS or NaN -> +-EPS
+                b = EPS if b >= 0 else -EPS
+            return a / b
+        torch = _torch()
+        b = self._f64(b)
+        eps = torch.full_like(b, EPS).where(b >= 0, -EPS)  # +EPS where b >= 0, else -EPS (NaN)
+        return a / torch.where(b.abs() >= EPS, b, eps)
+
+    def maximum(self, a, b):
+        if not (is_tensor(a) or is_tensor(b)):
+            return _plain(ARRAY.maximum(a, b))
+        return self.where(a >= b, a, b)
+
+    def minimum(self, a, b):
+        if not (is_tensor(a) or is_tensor(b)):
+            return _plain(ARRAY.minimum(a, b))
+        return self.where(a <= b, a, b)
+
+    def sqrt(self, x):
+        if not is_tensor(x):
+            return _plain(ARRAY.sqrt(x))
+        torch = _torch()
+        x = self._f64(x)
+        return torch.sqrt(torch.where(x >= 0, x, 0.0))
+
+    @staticmethod
+    def absolute(x):
+        return x.abs() if is_tensor(x) else _plain(ARRAY.absolute(x))
+
+    def land(self, a, b):
+        if not (is_tensor(a) or is_tensor(b)):
+            return _plain(ARRAY.land(a, b))
+        return self.bools(a) & self.bools(b)
+
+    def lor(self, a, b):
+        if not (is_tensor(a) or is_tensor(b)):
+            return _plain(ARRAY.lor(a, b))
+        return self.bools(a) | self.bools(b)
+
+    def lnot(self, a):
+        return ~self.bools(a) if is_tensor(a) else _plain(ARRAY.lnot(a))
+
+    def where(self, c, a, b):
+        if not is_tensor(c):
+            if not (is_tensor(a) or is_tensor(b)):
+                return _plain(ARRAY.where(c, a, b))
+            return a if c else b
+        torch = _torch()
+        if not (is_tensor(a) or is_tensor(b)):  # two constants: numpy's result type, on c's device
+            dtype = _dtype_of(ARRAY.where(True, a, b))
+            a = torch.tensor(a, dtype=dtype, device=c.device)
+        return torch.where(self.bools(c), a, b)
+
+    def to_float(self, x):
+        return self._f64(x) if is_tensor(x) else _plain(ARRAY.to_float(x))
+
+    def sanitize(self, x):
+        if not is_tensor(x):
+            return _plain(ARRAY.sanitize(x))
+        torch = _torch()
+        x = self._f64(x)
+        return torch.where(torch.isnan(x), 0.0, x.clamp(-BIG, BIG))  # NaN -> 0, +-inf -> +-BIG
+
+    # ---- arrays the reward keeps per row (``like``: a tensor of the batch, for its device) ---
+
+    @staticmethod
+    def owns(x) -> bool:
+        return is_tensor(x)
+
+    @staticmethod
+    def _device(like):
+        return like.device if is_tensor(like) else like
+
+    def zeros(self, n: int, like=None):
+        torch = _torch()
+        return torch.zeros(n, dtype=torch.float64, device=self._device(like))
+
+    @staticmethod
+    def zeros_like(a):
+        return _torch().zeros_like(a)
+
+    def ones(self, n: int, like=None):
+        torch = _torch()
+        return torch.ones(n, dtype=torch.float64, device=self._device(like))
+
+    def stages(self, n: int, value: int, like=None):
+        torch = _torch()
+        return torch.full((n,), value, dtype=torch.int64, device=self._device(like))
+
+    def table(self, values, dtype: str = "float", like=None):
+        torch = _torch()
+        kind = {"float": torch.float64, "bool": torch.bool, "int": torch.int64}[dtype]
+        return torch.tensor(list(values), dtype=kind, device=self._device(like))
+
+    @staticmethod
+    def bools(x):
+        if not is_tensor(x):
+            return bool(x) if not hasattr(x, "ndim") or x.ndim == 0 else ARRAY.bools(x)
+        torch = _torch()
+        return x if x.dtype == torch.bool else x != 0  # NaN counts as true, as in numpy
+
+    def floats(self, x):
+        return self.to_float(x)
+
+    @staticmethod
+    def float_copy(x):
+        """A float64 copy of a tensor, on its device."""
+        return x.to(_torch().float64, copy=True)
+
+    def rows(self, x, size: int, like=None):
+        torch = _torch()
+        if not is_tensor(x):
+            return torch.full((size,), float(_plain(ARRAY.to_float(x))), dtype=torch.float64,
+                              device=self._device(like))
+        x = self._f64(x)
+        return x if tuple(x.shape) == (size,) else x.expand(size).clone()
+
+    @staticmethod
+    def pmax(a, b):
+        """Elementwise maximum that propagates NaN (``torch.maximum``, as ``np.maximum``)."""
+        if not is_tensor(b):
+            return a.clamp(min=b) if not math.isnan(b) else a + b
+        if not is_tensor(a):
+            return b.clamp(min=a) if not math.isnan(a) else b + a
+        return _torch().maximum(a, b)
+
+    @staticmethod
+    def pmin(a, b):
+        if not is_tensor(b):
+            return a.clamp(max=b) if not math.isnan(b) else a + b
+        if not is_tensor(a):
+            return b.clamp(max=a) if not math.isnan(a) else b + a
+        return _torch().minimum(a, b)
+
+    @staticmethod
+    def present(u, stages: int) -> list[int]:
+        return list(range(stages))  # every stage, selected per row: no device sync
+
+    @staticmethod
+    def has(mask) -> bool:
+        return True
+
+    @staticmethod
+    def all(mask) -> bool:
+        return bool(mask.all()) if is_tensor(mask) else bool(ARRAY.all(mask))
+
+    @staticmethod
+    def nonzero(mask) -> list[int]:
+        return mask.nonzero().flatten().tolist() if is_tensor(mask) else ARRAY.nonzero(mask)
+
+    def index(self, rows, like=None):
+        torch = _torch()
+        if is_tensor(rows):
+            rows = rows.to(torch.int64)
+            return rows if like is None else rows.to(self._device(like))
+        return torch.as_tensor(list(rows) if not hasattr(rows, "tolist") else rows.tolist(),
+                               dtype=torch.int64, device=self._device(like))
+
+    @staticmethod
+    def copy(x):
+        return x.clone() if is_tensor(x) else ARRAY.copy(x)
+
+    @staticmethod
+    def columns(a):
+        return a.T.contiguous()
+
+    def action(self, action, like=None):
+        torch = _torch()
+        return torch.as_tensor(action, dtype=torch.float64, device=self._device(like))
+
+    def read(self, channel: str, key, raw, device=None):
+        """A batched state value as a tensor view value (positions: three (N,) columns)."""
+        torch = _torch()
+        dtype = torch.bool if channel == "contact" else torch.float64
+        if is_tensor(raw):
+            arr = raw.to(dtype=dtype, device=device) if device is not None else raw.to(dtype)
+        else:
+            arr = torch.as_tensor(ARRAY.bools(raw) if channel == "contact" else ARRAY.floats(raw),
+                                  dtype=dtype, device=device)
+        if channel == "pos":
+            if tuple(arr.shape[-1:]) != (3,) or arr.ndim != 2:
+                raise ShapeError(f"expected pos of '{key[1]}' of shape (N, 3), found shape "
+                                 f"{tuple(arr.shape)}")
+            return arr.unbind(1)
+        if arr.ndim != 1:
+            raise ShapeError(f"expected {channel} of {', '.join(key[1:])} as an (N,) array, "
+                             f"found shape {tuple(arr.shape)}")
+        return arr
+
+    @staticmethod
+    def length(value) -> int:
+        return int(value.shape[0]) if is_tensor(value) else ARRAY.length(value)
+
+    def take(self, x, index):
+        if is_tensor(x):
+            return x[index.to(x.device) if is_tensor(index) else index]
+        return self.read_any(x)[index]
+
+    @staticmethod
+    def read_any(x):
+        torch = _torch()
+        return x if is_tensor(x) else torch.as_tensor(x)
+
+    def merged(self, old, new, rows):
+        old, new = self.read_any(old), self.read_any(new).to(old.device)
+        out = old.clone()
+        rows = self.index(rows, old)
+        out[rows] = new[rows].to(out.dtype)
+        return out
+
+
+def _dtype_of(value):
+    torch = _torch()
+    kind = getattr(value, "dtype", None)
+    if kind is not None and kind.kind == "b":
+        return torch.bool
+    if kind is not None and kind.kind in "iu":
+        return torch.int64
+    return torch.float64
+
+
+TORCH = _Torch()
