@@ -156,8 +156,12 @@ class _Array:
 
     @staticmethod
     def sanitize(x):
-        x = np.asarray(x, dtype=np.float64)
-        return np.where(np.isnan(x), 0.0, np.clip(x, -BIG, BIG))  # NaN -> 0, +-inf -> +-BIG
+        """NaN -> 0, clipped to [-BIG, BIG] (so +-inf -> +-BIG)."""
+        y = np.minimum(np.maximum(np.asarray(x, dtype=np.float64), -BIG), BIG)  # NaN stays NaN
+        if y.ndim == 0:
+            return np.where(np.isnan(y), 0.0, y)
+        y[np.isnan(y)] = 0.0  # y is a new array
+        return y
 
     # ---- arrays the reward keeps per row ----------------------------------------------------
     # ``like`` is a value of the batch (it says where new arrays live); numpy ignores it.
@@ -213,14 +217,10 @@ class _Array:
         return np.minimum(a, b)
 
     @staticmethod
-    def present(u, stages: int) -> list[int]:
-        """The stages below ``stages`` that some row is in (numpy: the ones present)."""
-        return np.unique(u[u < stages]).tolist()
-
-    @staticmethod
     def has(mask) -> bool:
-        """Whether any row is set (a numpy check is cheap; torch answers True, no sync)."""
-        return bool(np.any(mask))
+        """Whether any row is set, to skip work no row needs (on a GPU torch answers True
+        without asking: no device sync)."""
+        return bool(mask.any())
 
     @staticmethod
     def all(mask) -> bool:
@@ -240,8 +240,8 @@ class _Array:
 
     @staticmethod
     def columns(a):
-        """The columns of a 2-D array, each contiguous (rows summed in the scalar order)."""
-        return np.ascontiguousarray(np.asarray(a).T)
+        """The columns of a 2-D array as the rows of a new C-contiguous (A, N) array."""
+        return np.array(np.asarray(a).T, order="C", copy=True)
 
     @staticmethod
     def action(action, like=None):

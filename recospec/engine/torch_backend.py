@@ -3,8 +3,9 @@
 Every operation has the numpy backend's semantics (engine/backends.py, ``_Array``): the EPS
 division rule, NaN -> 0 and +-inf -> +-1e12 in ``sanitize``, ``maximum`` as ``a >= b ? a : b``,
 in float64. Results stay on the device of the state's tensors; nothing is copied to the host
-per step (``present`` and ``has`` answer without a device sync, so stage tracking evaluates every
-stage's gate and completion and selects per row).
+per step. On the CPU, stages no row is in are skipped (``has``); on a GPU, ``has`` answers
+without a device sync, so stage tracking evaluates every stage's gate and completion and
+selects per row.
 
 torch is optional: this module imports it on first use, and :func:`is_tensor` answers without
 importing it (no state can hold a tensor before torch is imported).
@@ -18,17 +19,26 @@ from typing import Any
 
 from recospec.engine.backends import ARRAY, BIG, EPS, ShapeError
 
+_TORCH: Any = None  # the module, once imported
+_TENSOR: Any = None
+
 
 def _torch():
-    import torch
+    global _TORCH, _TENSOR
+    if _TORCH is None:
+        import torch
 
-    return torch
+        _TORCH, _TENSOR = torch, torch.Tensor
+    return _TORCH
 
 
 def is_tensor(x: Any) -> bool:
     """Whether ``x`` is a torch tensor; never imports torch."""
-    torch = sys.modules.get("torch")
-    return torch is not None and isinstance(x, torch.Tensor)
+    if _TENSOR is None:
+        if "torch" not in sys.modules:
+            return False
+        _torch()
+    return isinstance(x, _TENSOR)
 
 
 def _plain(x):
@@ -46,8 +56,8 @@ class _Torch:
 
     @staticmethod
     def _f64(x):
-        torch = _torch()
-        return x if x.dtype == torch.float64 else x.to(torch.float64)
+        f64 = _torch().float64
+        return x if x.dtype == f64 else x.to(f64)
 
     def div(self, a, b):
         if not is_tensor(b):
@@ -113,9 +123,8 @@ class _Torch:
     def sanitize(self, x):
         if not is_tensor(x):
             return _plain(ARRAY.sanitize(x))
-        torch = _torch()
-        x = self._f64(x)
-        return torch.where(torch.isnan(x), 0.0, x.clamp(-BIG, BIG))  # NaN -> 0, +-inf -> +-BIG
+        # clipped to [-BIG, BIG] (NaN stays NaN, +-inf -> +-BIG), then NaN -> 0 in place
+        return self._f64(x).clamp(-BIG, BIG).nan_to_num_(nan=0.0)
 
     # ---- arrays the reward keeps per row (``like``: a tensor of the batch, for its device) ---
 
@@ -189,12 +198,10 @@ class _Torch:
         return _torch().minimum(a, b)
 
     @staticmethod
-    def present(u, stages: int) -> list[int]:
-        return list(range(stages))  # every stage, selected per row: no device sync
-
-    @staticmethod
     def has(mask) -> bool:
-        return True
+        """Whether any row is set: asked on the CPU; on a device, True without a sync (the
+        work is done for every row and selected per row)."""
+        return not is_tensor(mask) or mask.device.type != "cpu" or bool(mask.any())
 
     @staticmethod
     def all(mask) -> bool:
@@ -218,7 +225,8 @@ class _Torch:
 
     @staticmethod
     def columns(a):
-        return a.T.contiguous()
+        """The columns of a 2-D tensor as the rows of a new contiguous (A, N) tensor."""
+        return a.T.clone(memory_format=_torch().contiguous_format)
 
     def action(self, action, like=None):
         torch = _torch()
@@ -229,7 +237,10 @@ class _Torch:
         torch = _torch()
         dtype = torch.bool if channel == "contact" else torch.float64
         if is_tensor(raw):
-            arr = raw.to(dtype=dtype, device=device) if device is not None else raw.to(dtype)
+            if device is not None and raw.device != torch.device(device):
+                arr = raw.to(dtype=dtype, device=device)
+            else:
+                arr = raw if raw.dtype == dtype else raw.to(dtype)
         else:
             arr = torch.as_tensor(ARRAY.bools(raw) if channel == "contact" else ARRAY.floats(raw),
                                   dtype=dtype, device=device)

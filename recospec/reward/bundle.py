@@ -78,6 +78,10 @@ class Bundle:
             self._done = [None if c is None else fuse([c], wrap=bool) for c in self.completions]
         # whether a step can move the stage (some completion) or update a memory (some latch)
         self.advances = any(c is not None for c in self.completions)
+        # batches: per term, its distinct gates and the stages each holds in (a lookup table
+        # indexed by the stage; `done` is the last entry, where every term is off)
+        self._choices = [_choices(t, self.stages) for t in self.terms]
+        self._tables: dict = {}
 
     # ---- the trigger ------------------------------------------------------------------
 
@@ -115,13 +119,21 @@ class Bundle:
         if not term.gates:
             return xp.ones(size, like)
         out = xp.zeros(size, like)
-        for i in xp.present(u, self.stages):
-            g = term.gates[i]
-            if g is OFF:
+        for j, (stages, g) in enumerate(self._choices[self.terms.index(term)]):
+            mask = self._table(term, j, stages, xp, like)[u]
+            if not xp.has(mask):
                 continue
             value = xp.ones(size, like) if g is None else xp.rows(xp.to_float(g.fn(view)), size, like)
-            out = xp.where(u == i, value, out)
+            out = xp.where(mask, value, out)  # the masks of a term's choices are disjoint
         return out
+
+    def _table(self, term: BoundTerm, j: int, stages: tuple[int, ...], xp, like):
+        key = (term.name, j, xp.name, str(like))
+        table = self._tables.get(key)
+        if table is None:
+            table = self._tables[key] = xp.table(
+                [i in stages for i in range(self.stages + 1)], "bool", like)
+        return table
 
     def advance(self, u, next_view: dict):
         """The stage after a step: forward through each stage whose completion holds, in order."""
@@ -135,16 +147,29 @@ class Bundle:
         xp = self.backend
         for i in range(self.stages):  # ascending: a row may complete several stages at once
             c = self.completions[i]
-            if c is None or not xp.has(u == i):
+            if c is None:
                 continue
-            done = xp.bools(c.fn(next_view))
-            u = xp.where((u == i) & done, i + 1, u)
+            here = u == i
+            if not xp.has(here):
+                continue
+            u = xp.where(here & xp.bools(c.fn(next_view)), i + 1, u)
         return u
 
     def remember(self, next_view: dict) -> None:
         """Every ``latched`` memory sees the state just scored."""
         for latch in self.latches:
             latch.update(next_view, self.backend)
+
+
+def _choices(term: BoundTerm, stages: int) -> list[tuple[tuple[int, ...], Bound | None]]:
+    """A term's gates grouped: (the stages it holds in, the gate or None for always on); stages
+    where the term is off, and `done`, are in none (the gate is 0 there)."""
+    groups: dict[int, tuple[list[int], Bound | None]] = {}
+    for i, g in enumerate(term.gates[:stages]):
+        if g is OFF:
+            continue
+        groups.setdefault(id(g), ([], g))[0].append(i)
+    return [(tuple(idx), g) for idx, g in groups.values()]
 
 
 def _gate_entry(term: BoundTerm, u: int, stages: int):

@@ -38,7 +38,7 @@ class ActionPenalties:
         prev = self._prev
         if prev is not None and type(prev) is not list:
             prev = xp.copy(prev)
-            prev[rows] = 0.0
+            prev[:, rows] = 0.0  # a batch's previous actions are kept as columns (A, N)
             self._prev = prev
 
     def __call__(self, action, *, batched: bool, n: int | None = None) -> dict[str, Any]:
@@ -56,20 +56,25 @@ class ActionPenalties:
         a = xp.action(action, like)
         if a.ndim != 2 or a.shape[0] != n:
             raise StateError(f"expected a residual action of shape ({n}, A), found {tuple(a.shape)}")
-        prev = self._prev
+        columns = xp.columns(a)  # (A, N): each action dimension contiguous, a fresh copy
+        prev = self._prev  # kept as columns too
         if (prev is None or type(prev) is list or not xp.owns(prev)
-                or tuple(prev.shape) != tuple(a.shape)):
-            prev = xp.zeros_like(a)
-        self._prev = xp.copy(a)
-        columns, prev_columns = xp.columns(a), xp.columns(prev)
-        sq, d2, d1, flips = (xp.zeros(n, a) for _ in range(4))
-        for i in range(a.shape[1]):  # summed in the same order as the scalar path
-            x, p = columns[i], prev_columns[i]
+                or tuple(prev.shape) != tuple(columns.shape)):
+            prev = xp.zeros_like(columns)
+        self._prev = columns
+        if a.shape[1] == 0:  # no action dimensions: nothing to penalize
+            zero = xp.zeros(n, a)
+            return (zero, zero, zero, zero)
+        sq = d2 = d1 = flips = None
+        for x, p in zip(columns, prev):  # summed column by column: the scalar path's order
             d = x - p
-            sq = sq + x * x
-            d2 = d2 + d * d
-            d1 = d1 + xp.absolute(d)
-            flips = flips + (x * p < 0)
+            if sq is None:  # 0 + the first column, exactly (squares and |d| are never -0.0)
+                sq, d2, d1, flips = x * x, d * d, xp.absolute(d), xp.to_float(x * p < 0)
+            else:
+                sq = sq + x * x
+                d2 = d2 + d * d
+                d1 = d1 + xp.absolute(d)
+                flips = flips + (x * p < 0)
         clean = xp.sanitize
         return (clean(self.lambda1 * sq), clean(self.lambda2 * d2),
                 clean(self.action_delta * d1), clean(self.sign_flip * flips))
