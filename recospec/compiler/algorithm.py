@@ -13,7 +13,7 @@ from collections.abc import Mapping
 from dataclasses import dataclass
 from typing import Any, Literal
 
-from recospec.compiler.fingerprint import with_fingerprint
+from recospec.compiler.fingerprint import plan_fingerprint
 from recospec.compiler.plan import CheckResult, Plan, StageGate, TermPlan
 from recospec.compiler.roles import RoleResult, RoleSolver
 from recospec.compiler.vocabulary import Vocabulary, vocabulary
@@ -24,6 +24,7 @@ from recospec.errors import UsageError
 from recospec.lang import ir
 from recospec.lang.analysis import referenced_names
 from recospec.lang.labels import normalize_label
+from recospec.lang.memo import by_identity
 
 Variant = Literal["M2", "M3", "M4", "potential"]
 VARIANTS: tuple[str, ...] = ("M2", "M3", "M4", "potential")
@@ -133,7 +134,8 @@ class _Compilation:
             pays=pays,
             notes=tuple(self.notes),
         )
-        plan = with_fingerprint(self.spec, plan)
+        # the plan is this compilation's own until returned: it gets its fingerprint in place
+        object.__setattr__(plan, "fingerprint", plan_fingerprint(self.spec, plan))
         return CheckResult(plan, None, self.desc)
 
     # step 0: the task
@@ -376,8 +378,24 @@ def tracked_stages(failure: ir.FailureDecl, stage: str) -> tuple[str, ...]:
     return tuple(s.name for s in failure.stages) or (stage,)
 
 
+_GATES: dict[tuple[int, tuple[str, ...]], tuple[ir.BindDecl, tuple[StageGate, ...]]] = {}
+
+
 def stage_gates(bind: ir.BindDecl, stages: tuple[str, ...]) -> tuple[StageGate, ...]:
-    """A bind's gate in each tracked stage: ``off``, else its first matching gate rule."""
+    """A bind's gate in each tracked stage: ``off``, else its first matching gate rule
+    (remembered per bind node and stages: IR nodes are immutable)."""
+    key = (id(bind), stages)
+    hit = _GATES.get(key)
+    if hit is not None and hit[0] is bind:
+        return hit[1]
+    if len(_GATES) >= 4096:
+        _GATES.clear()
+    gates = _stage_gates(bind, stages)
+    _GATES[key] = (bind, gates)
+    return gates
+
+
+def _stage_gates(bind: ir.BindDecl, stages: tuple[str, ...]) -> tuple[StageGate, ...]:
     off = {s.name for s in bind.off}
     out = []
     for stage in stages:
@@ -389,6 +407,7 @@ def stage_gates(bind: ir.BindDecl, stages: tuple[str, ...]) -> tuple[StageGate, 
     return tuple(out)
 
 
+@by_identity(maxsize=1024)
 def _completion_roles(failure: ir.FailureDecl) -> dict[str, list[str]]:
     """The roles the failure's completions name, each with the stages whose completion does."""
     roles = {r.name for r in failure.roles}
@@ -442,7 +461,23 @@ def _blocked_by_other_role(r: RoleResult, reported: set[str]) -> bool:
     return bool(r.blocked_by) and set(r.blocked_by) <= reported
 
 
+_HINTS: dict[tuple[int, str], tuple[Vocabulary, str]] = {}
+
+
 def _closest_hint(label: str, vocab: Vocabulary) -> str:
+    """The did-you-mean hint for an unresolved label (remembered per vocabulary and label)."""
+    key = (id(vocab), label)
+    hit = _HINTS.get(key)
+    if hit is not None and hit[0] is vocab:
+        return hit[1]
+    if len(_HINTS) >= 4096:
+        _HINTS.clear()
+    hint = _closest(label, vocab)
+    _HINTS[key] = (vocab, hint)
+    return hint
+
+
+def _closest(label: str, vocab: Vocabulary) -> str:
     import difflib
 
     close = difflib.get_close_matches(normalize_label(label), list(vocab.entities), n=3, cutoff=0.6)

@@ -64,9 +64,28 @@ class Assignment:
 def split_and(expr: ir.Expr | None) -> list[ir.Expr]:
     if expr is None:
         return []
+    return list(_conjuncts(expr))
+
+
+@by_identity(maxsize=4096)
+def _conjuncts(expr: ir.Expr) -> tuple[ir.Expr, ...]:
     if isinstance(expr, ir.Binary) and expr.op == "and":
-        return split_and(expr.left) + split_and(expr.right)
-    return [expr]
+        return _conjuncts(expr.left) + _conjuncts(expr.right)
+    return (expr,)
+
+
+@by_identity(maxsize=4096)
+def _static_form(spec: ir.Spec, expr: ir.Expr) -> tuple[str, ...] | None:
+    """None when the expression reads the simulator state; else the plain names it mentions,
+    sorted (what its verdict without a state depends on)."""
+    return None if reads_state(spec, expr) else tuple(sorted(_refs(expr)))
+
+
+@by_identity(maxsize=64)
+def _static_verdicts(spec: ir.Spec, task: ir.TaskDecl) -> dict:
+    """(conjunct, the names it mentions) -> its verdict without a state, per spec and task: a
+    filter that reads no state grounds to the same constant for the same entities."""
+    return {}
 
 
 def _refs(expr: ir.Expr | None) -> set[str]:
@@ -89,6 +108,12 @@ def _refs(expr: ir.Expr | None) -> set[str]:
 def role_dependencies(failure: ir.FailureDecl) -> dict[str, set[str]]:
     """Role -> the earlier roles its filter or tie-break mentions (memoized per failure)."""
     return _role_dependencies(failure)
+
+
+@by_identity()
+def filter_dependencies(failure: ir.FailureDecl) -> dict[str, set[str]]:
+    """Role -> the earlier roles its filter alone mentions (memoized per failure)."""
+    return _role_dependencies(failure, filters_only=True)
 
 
 def _role_dependencies(failure: ir.FailureDecl, *, filters_only: bool = False) -> dict[str, set[str]]:
@@ -133,7 +158,8 @@ class RoleSolver:
         self.order = {e: i for i, e in enumerate(self.pool)}
         self.label_entities = label_entities
         self.deps = role_dependencies(failure)
-        self.filter_deps = _role_dependencies(failure, filters_only=True)
+        self.filter_deps = filter_dependencies(failure)
+        self._verdicts = _static_verdicts(grounder.spec, grounder.task)
 
     def base_candidates(self, role: ir.RoleDecl) -> list[str]:
         kinds = {k.name for k in role.kinds}
@@ -152,8 +178,22 @@ class RoleSolver:
 
     def _test(self, conj: ir.Expr, names: dict[str, str], state: Mapping | None) -> bool | None:
         """True/False when decidable now; None when it needs a trigger state we don't have."""
-        if state is None and reads_state(self.grounder.spec, conj):
-            return None
+        if state is None:
+            mentioned = _static_form(self.grounder.spec, conj)
+            if mentioned is None:
+                return None
+            key = (id(conj), tuple(names.get(n) for n in mentioned))
+            hit = self._verdicts.get(key)
+            if hit is not None and hit[0] is conj:
+                return hit[1]
+            verdict = self._ground_test(conj, names, None)
+            if len(self._verdicts) >= 50_000:
+                self._verdicts.clear()
+            self._verdicts[key] = (conj, verdict)  # the conjunct is kept: its id is not reused
+            return verdict
+        return self._ground_test(conj, names, state)
+
+    def _ground_test(self, conj: ir.Expr, names: dict[str, str], state: Mapping | None):
         try:
             bound = self.grounder.bind(conj, names)
         except GroundingError:
@@ -207,6 +247,7 @@ class RoleSolver:
         assignments: list[dict[str, str]] = []
         truncated = False
         cands = {r.name: self.base_candidates(r) for r in roles}
+        conjuncts = [split_and(r.where) for r in roles]
 
         def extend(i: int, current: dict[str, str]):
             nonlocal truncated
@@ -221,20 +262,18 @@ class RoleSolver:
             for cand in cands[role.name]:
                 if cand in used:
                     continue
-                names = {**current, role.name: cand}
+                current[role.name] = cand  # the names the filter sees; restored below
                 ok = True
-                for conj in split_and(role.where):
-                    verdict = self._test(conj, names, state)
+                for conj in conjuncts[i]:
+                    verdict = self._test(conj, current, state)
                     if verdict is None:
                         dynamic[role.name] = True
                     elif not verdict:
                         ok = False
                         break
-                if not ok:
-                    continue
-                reached[role.name].add(cand)
-                current[role.name] = cand
-                extend(i + 1, current)
+                if ok:
+                    reached[role.name].add(cand)
+                    extend(i + 1, current)
                 del current[role.name]
 
         extend(0, {})

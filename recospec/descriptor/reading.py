@@ -290,6 +290,11 @@ _FIELD_HINTS = {
 
 def _number(value: Any) -> tuple[int | float | None, str | None]:
     """The value as a finite int/float, or a "found ..." text saying why it is not one."""
+    kind = type(value)
+    if kind is int:  # the common cases first (bool is not int here: type(True) is bool)
+        return value, None
+    if kind is float and math.isfinite(value):
+        return value, None
     if isinstance(value, BadNumber):
         return None, f"{preview(value)}, which is not a finite number"
     if isinstance(value, bool) or not isinstance(value, numbers.Real):

@@ -7,11 +7,13 @@ it in one place means the two can never disagree.
 
 from __future__ import annotations
 
+import functools
 import re
 
 _SEPARATORS = re.compile(r"[\W_]+")
 
 
+@functools.lru_cache(maxsize=8192)  # labels repeat across descriptors; the result is a str
 def normalize_label(s: str) -> str:
     """Lower-case ``s``; every run of non-alphanumerics becomes one ``_``; strip the ends.
 

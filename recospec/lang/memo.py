@@ -20,10 +20,21 @@ def by_identity(maxsize: int = 1024) -> Callable[[F], F]:
 
         @functools.wraps(fn)
         def wrapper(*args: Any) -> Any:
-            key = tuple(id(a) for a in args)
-            hit = cache.get(key)
-            if hit is not None and all(x is y for x, y in zip(hit[0], args)):
-                return hit[1]
+            if len(args) == 1:  # the common cases without building generators
+                key: Any = id(args[0])
+                hit = cache.get(key)
+                if hit is not None and hit[0][0] is args[0]:
+                    return hit[1]
+            elif len(args) == 2:
+                key = (id(args[0]), id(args[1]))
+                hit = cache.get(key)
+                if hit is not None and hit[0][0] is args[0] and hit[0][1] is args[1]:
+                    return hit[1]
+            else:
+                key = tuple(id(a) for a in args)
+                hit = cache.get(key)
+                if hit is not None and all(x is y for x, y in zip(hit[0], args)):
+                    return hit[1]
             if len(cache) >= maxsize:
                 cache.clear()
             result = fn(*args)

@@ -29,6 +29,7 @@ class SpecIndex:
     include_shipped: bool = True
     _files: dict[str, Path] | None = None
     _loaded: dict[Path, LoadResult] = field(default_factory=dict)
+    _by_task: dict[str, tuple[Path | None, LoadResult | None]] = field(default_factory=dict)
 
     def candidate_files(self) -> list[Path]:
         files = [Path(p) for p in self.specs]
@@ -67,6 +68,12 @@ class SpecIndex:
                 path = Path(self.specs[0])
                 return path, self.load_file(path)
             return None, None
+        hit = self._by_task.get(task)  # many descriptors name the same task: look it up once
+        if hit is None:
+            hit = self._by_task[task] = self._find(task)
+        return hit
+
+    def _find(self, task: str) -> tuple[Path | None, LoadResult | None]:
         files = self.files()
         path = files.get(task)
         if path is None:

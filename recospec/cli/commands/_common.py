@@ -24,6 +24,7 @@ from recospec.reward.compiled import CompiledReward
 from recospec.reward.settle import settle
 
 MAX_INPUT_BYTES = 64 * 1024 * 1024  # a JSON Lines file may hold many descriptors
+_CHUNK = 256  # report lines printed per console call
 
 
 def load_json_file(path: str, what: str) -> Any:
@@ -64,6 +65,8 @@ class Session:
     json_out: bool = False
     counts: dict = field(default_factory=lambda: {"accepted": 0, "rejected": 0})
     _console: Any = None
+    buffered: bool = False  # report() may hold lines back (flush() prints them): `check` only
+    _pending: list = field(default_factory=list)  # markup lines not printed yet
 
     @classmethod
     def from_args(cls, args) -> Session:
@@ -191,21 +194,32 @@ class Session:
 
         from recospec.compiler.trace import accepted_lines, rejected_lines
 
+        lines = self._pending
         if result.accepted:
-            self.console.print(f"[bold green]accepted[/] {escape(where)}")
+            lines.append(f"[bold green]accepted[/] {escape(where)}")
             if not quiet:
-                for text in accepted_lines(result, full=full, spec=outcome.spec):
-                    self.console.print("  " + escape(text))
+                lines += ["  " + escape(text)
+                          for text in accepted_lines(result, full=full, spec=outcome.spec)]
         else:
             n = len(result.rejection.reasons)
-            self.console.print(f"[bold red]rejected[/] {escape(where)} ({n} reason{'s' if n != 1 else ''})")
+            lines.append(f"[bold red]rejected[/] {escape(where)} ({n} reason{'s' if n != 1 else ''})")
             if not quiet:
-                for text in rejected_lines(result):
-                    self.console.print("  " + escape(text))
+                lines += ["  " + escape(text) for text in rejected_lines(result)]
+        if not self.buffered or len(lines) >= _CHUNK:
+            self.flush()
+
+    def flush(self) -> None:
+        """Print the lines reported so far: one console call per chunk of lines (rich renders
+        each call whole, so many small calls cost most of a large check's time)."""
+        if self._pending:
+            text = "\n".join(self._pending)
+            self._pending.clear()
+            self.console.print(text)
 
     def finish(self) -> None:
         if self.json_out:
             return
+        self.flush()
         a, r = self.counts["accepted"], self.counts["rejected"]
         if a + r > 1:
             self.console.print(f"{a} accepted, {r} rejected")

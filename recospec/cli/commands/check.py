@@ -38,11 +38,15 @@ def run(args: argparse.Namespace) -> int:
     from recospec.cli.commands._common import Session
 
     session = Session.from_args(args)
+    session.buffered = True  # verdicts printed in chunks, nothing else printed in between
     any_rejected = False
-    for source, line, raw in session.iter_inputs(args.descriptors):
-        outcome = session.check(raw)
-        any_rejected |= not outcome.accepted
-        session.report(source, line, outcome, quiet=args.quiet)
+    try:
+        for source, line, raw in session.iter_inputs(args.descriptors):
+            outcome = session.check(raw)
+            any_rejected |= not outcome.accepted
+            session.report(source, line, outcome, quiet=args.quiet)
+    finally:  # what was checked before an error is still printed
+        session.flush()
     session.finish()
     return 1 if any_rejected else 0
 
