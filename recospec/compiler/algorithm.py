@@ -13,7 +13,7 @@ from collections.abc import Mapping
 from dataclasses import dataclass
 from typing import Any, Literal
 
-from recospec.compiler.fingerprint import with_fingerprint
+from recospec.compiler.fingerprint import plan_fingerprint
 from recospec.compiler.plan import CheckResult, Plan, StageGate, TermPlan
 from recospec.compiler.roles import RoleResult, RoleSolver
 from recospec.compiler.stages import completion_roles, stage_gates, tracked_stages
@@ -24,6 +24,7 @@ from recospec.engine.closures import Grounder
 from recospec.errors import UsageError
 from recospec.lang import ir
 from recospec.lang.labels import normalize_label
+from recospec.lang.memo import by_first_identity
 
 Variant = Literal["M2", "M3", "M4", "potential"]
 VARIANTS: tuple[str, ...] = ("M2", "M3", "M4", "potential")
@@ -133,7 +134,8 @@ class _Compilation:
             pays=pays,
             notes=tuple(self.notes),
         )
-        plan = with_fingerprint(self.spec, plan)
+        # the plan is this compilation's own until returned: it gets its fingerprint in place
+        object.__setattr__(plan, "fingerprint", plan_fingerprint(self.spec, plan))
         return CheckResult(plan, None, self.desc)
 
     # step 0: the task
@@ -403,6 +405,12 @@ def _blocked_by_other_role(r: RoleResult, reported: set[str]) -> bool:
 
 
 def _closest_hint(label: str, vocab: Vocabulary) -> str:
+    """The did-you-mean hint for an unresolved label (remembered per vocabulary and label)."""
+    return _closest(vocab, label)
+
+
+@by_first_identity(maxsize=4096)
+def _closest(vocab: Vocabulary, label: str) -> str:
     import difflib
 
     close = difflib.get_close_matches(normalize_label(label), list(vocab.entities), n=3, cutoff=0.6)

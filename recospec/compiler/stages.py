@@ -9,6 +9,7 @@ from __future__ import annotations
 from recospec.compiler.plan import StageGate
 from recospec.lang import ir
 from recospec.lang.analysis import referenced_names
+from recospec.lang.memo import by_first_identity, by_identity
 
 
 def tracked_stages(failure: ir.FailureDecl, stage: str) -> tuple[str, ...]:
@@ -17,8 +18,10 @@ def tracked_stages(failure: ir.FailureDecl, stage: str) -> tuple[str, ...]:
     return tuple(s.name for s in failure.stages) or (stage,)
 
 
+@by_first_identity(maxsize=4096)
 def stage_gates(bind: ir.BindDecl, stages: tuple[str, ...]) -> tuple[StageGate, ...]:
-    """A bind's gate in each tracked stage: ``off``, else its first matching gate rule."""
+    """A bind's gate in each tracked stage: ``off``, else its first matching gate rule
+    (remembered per bind node and stages: IR nodes are immutable)."""
     off = {s.name for s in bind.off}
     out = []
     for stage in stages:
@@ -30,6 +33,7 @@ def stage_gates(bind: ir.BindDecl, stages: tuple[str, ...]) -> tuple[StageGate, 
     return tuple(out)
 
 
+@by_identity(maxsize=1024)
 def completion_roles(failure: ir.FailureDecl) -> dict[str, list[str]]:
     """The roles the failure's completions name, each with the stages whose completion does."""
     roles = {r.name for r in failure.roles}

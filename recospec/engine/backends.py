@@ -10,6 +10,8 @@ from __future__ import annotations
 import math
 from typing import Any
 
+from recospec.engine.bound import inline
+
 
 class _LazyNumpy:
     """numpy, imported on first use: a static ``recospec check`` never needs it."""
@@ -29,18 +31,22 @@ BIG = 1e12  # potentials and penalties are clipped to [-BIG, BIG]; NaN becomes 0
 
 class _Scalar:
     batched = False
+    name = "python"
 
     @staticmethod
+    @inline(f"({{0}} / {{1}} if {{1}} >= {EPS!r} or {{1}} <= {-EPS!r} else {{_div}}({{0}}, {{1}}))")
     def div(a, b):
         if not (b >= EPS or b <= -EPS):
             b = -EPS if b < 0 or math.isnan(b) else EPS
         return a / b
 
     @staticmethod
+    @inline("({1} if {1} > {0} else {0})")  # max(a, b) exactly: b only when b > a
     def maximum(a, b):
         return max(a, b)
 
     @staticmethod
+    @inline("({1} if {1} < {0} else {0})")  # min(a, b) exactly: b only when b < a
     def minimum(a, b):
         return min(a, b)
 
@@ -49,39 +55,60 @@ class _Scalar:
         return math.sqrt(x) if x >= 0 else 0.0
 
     @staticmethod
+    @inline("abs({0})")
     def absolute(x):
         return abs(x)
 
     @staticmethod
+    @inline("(bool({0}) and bool({1}))")
     def land(a, b):
         return bool(a) and bool(b)
 
     @staticmethod
+    @inline("(bool({0}) or bool({1}))")
     def lor(a, b):
         return bool(a) or bool(b)
 
     @staticmethod
+    @inline("(not {0})")
     def lnot(a):
         return not a
 
     @staticmethod
+    @inline("({1} if {0} else {2})")
     def where(c, a, b):
         return a if c else b
 
     @staticmethod
+    @inline("(1.0 if {0} is True else 0.0 if {0} is False else float({0}))")
     def to_float(x):
         return 1.0 if x is True else 0.0 if x is False else float(x)
 
     @staticmethod
+    @inline(f"({{0}} if {{0}}.__class__ is float and {-BIG!r} <= {{0}} <= {BIG!r} "
+            f"else {{_sanitize}}({{0}}))")
     def sanitize(x):
-        x = float(x)
-        if math.isnan(x):
-            return 0.0
-        return BIG if x > BIG else max(x, -BIG)
+        if x.__class__ is not float:
+            x = float(x)
+        if -BIG <= x <= BIG:  # the common case in one comparison; NaN fails it
+            return x
+        return 0.0 if math.isnan(x) else BIG if x > 0 else -BIG
+
+
+_Scalar.div.uses = {"_div": _Scalar.div}
+_Scalar.sanitize.uses = {"_sanitize": _Scalar.sanitize}
 
 
 class _Array:
+    """numpy batches: every value an array with a leading dimension N (or a constant).
+
+    Beside the closures' operations, a batched backend gives the reward what it needs to hold
+    per-row state (stages, memories, results) in its own arrays; engine/torch_backend.py has
+    the same methods for torch tensors on any device.
+    """
+
     batched = True
+    name = "numpy"
 
     @staticmethod
     def div(a, b):
@@ -129,8 +156,133 @@ class _Array:
 
     @staticmethod
     def sanitize(x):
-        x = np.asarray(x, dtype=np.float64)
-        return np.where(np.isnan(x), 0.0, np.clip(x, -BIG, BIG))  # NaN -> 0, +-inf -> +-BIG
+        """NaN -> 0, clipped to [-BIG, BIG] (so +-inf -> +-BIG)."""
+        y = np.minimum(np.maximum(np.asarray(x, dtype=np.float64), -BIG), BIG)  # NaN stays NaN
+        if y.ndim == 0:
+            return np.where(np.isnan(y), 0.0, y)
+        y[np.isnan(y)] = 0.0  # y is a new array
+        return y
+
+    # ---- arrays the reward keeps per row ----------------------------------------------------
+    # ``like`` is a value of the batch (it says where new arrays live); numpy ignores it.
+
+    @staticmethod
+    def owns(x) -> bool:
+        return True
+
+    @staticmethod
+    def zeros(n: int, like=None):
+        return np.zeros(n)
+
+    @staticmethod
+    def ones(n: int, like=None):
+        return np.ones(n)
+
+    @staticmethod
+    def zeros_like(a):
+        return np.zeros_like(a)
+
+    @staticmethod
+    def stages(n: int, value: int, like=None):
+        return np.full(n, value, dtype=np.int64)
+
+    @staticmethod
+    def table(values, dtype: str = "float", like=None):
+        """A small lookup array (indexed by stage)."""
+        return np.asarray(values, dtype={"float": np.float64, "bool": bool, "int": np.int64}[dtype])
+
+    @staticmethod
+    def bools(x):
+        return np.asarray(x, dtype=bool)
+
+    @staticmethod
+    def floats(x):
+        return np.asarray(x, dtype=np.float64)
+
+    @staticmethod
+    def rows(x, size: int, like=None):
+        """``x`` as a float64 array of shape (size,): a constant is broadcast (and copied)."""
+        arr = np.asarray(x, dtype=np.float64)
+        if arr.shape != (size,):
+            arr = np.broadcast_to(arr, (size,)).copy()
+        return arr
+
+    @staticmethod
+    def pmax(a, b):
+        """Elementwise maximum that propagates NaN (``np.maximum``)."""
+        return np.maximum(a, b)
+
+    @staticmethod
+    def pmin(a, b):
+        return np.minimum(a, b)
+
+    @staticmethod
+    def has(mask) -> bool:
+        """Whether any row is set, to skip work no row needs (on a GPU torch answers True
+        without asking: no device sync)."""
+        return bool(mask.any())
+
+    @staticmethod
+    def all(mask) -> bool:
+        return bool(np.all(mask))
+
+    @staticmethod
+    def nonzero(mask) -> list[int]:
+        return np.flatnonzero(mask).tolist()
+
+    @staticmethod
+    def index(rows, like=None):
+        return np.asarray(rows, dtype=np.intp)
+
+    @staticmethod
+    def copy(x):
+        return np.array(x, copy=True)
+
+    @staticmethod
+    def columns(a):
+        """The columns of a 2-D array as the rows of a new C-contiguous (A, N) array."""
+        return np.array(np.asarray(a).T, order="C", copy=True)
+
+    @staticmethod
+    def action(action, like=None):
+        return np.asarray(action, dtype=np.float64)
+
+    @staticmethod
+    def read(channel: str, key, raw, device=None):
+        """A batched state value as a view value: positions as three (N,) columns."""
+        return _read_array(channel, key, raw)
+
+    @staticmethod
+    def length(value) -> int:
+        return len(np.asarray(value))
+
+    @staticmethod
+    def take(x, index):
+        return np.asarray(x)[index]
+
+    @staticmethod
+    def merged(old, new, rows):
+        """``old`` with ``rows`` (an index array) taken from ``new``, as a new array."""
+        out = np.array(old, copy=True)
+        out[rows] = np.asarray(new)[rows]
+        return out
+
+
+class ShapeError(ValueError):
+    """A batched value of the wrong shape (engine/state.py turns it into a StateError)."""
+
+
+def _read_array(channel: str, key, raw):
+    if channel == "pos":
+        arr = np.asarray(raw, dtype=np.float64)
+        if arr.shape[-1:] != (3,) or arr.ndim != 2:
+            raise ShapeError(f"expected pos of '{key[1]}' of shape (N, 3), found shape {arr.shape}")
+        return (arr[:, 0], arr[:, 1], arr[:, 2])
+    arr = np.asarray(raw, dtype=np.bool_ if channel == "contact" else np.float64)
+    if arr.ndim != 1:
+        raise ShapeError(f"expected {channel} of {', '.join(key[1:])} as an (N,) array, "
+                         f"found shape {arr.shape}")
+    return arr
 
 
 SCALAR = _Scalar()

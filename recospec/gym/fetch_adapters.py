@@ -13,11 +13,13 @@ object_rot(11:14), object_velp(14:17), object_velr(17:20), grip_velp(20:23), gri
 
 from __future__ import annotations
 
+import math
 from collections.abc import Mapping
 from typing import Any
 
 import numpy as np
 
+from recospec.engine.torch_backend import TORCH, is_tensor
 from recospec.gym.dict_adapter import DictObsAdapter
 from recospec.gym.mujoco_adapter import MujocoAdapter
 
@@ -49,17 +51,28 @@ def fetch_mujoco_adapter() -> MujocoAdapter:
     )
 
 
-def fetch_grasp_from_obs(obs: Mapping[str, Any]) -> np.ndarray:
+def fetch_grasp_from_obs(obs: Mapping[str, Any]) -> float | np.ndarray:
     """Grasp quality from observations alone: 1 when both fingers are closed on something the
     block's width and the block sits between them, else 0. A stand-in where contacts are not
     observable; prefer :func:`fetch_mujoco_adapter` (finger contacts) when the sim is at hand.
     """
-    o = np.asarray(obs["observation"], dtype=np.float64)
-    fingers = o[..., slice(*GRIPPER_STATE)]
+    o = obs["observation"]
     lo, hi = _FINGER_ON_BLOCK
-    closed_on_block = np.all((fingers > lo) & (fingers < hi), axis=-1)
-    centred = np.linalg.norm(o[..., slice(*OBJECT_REL_POS)], axis=-1) < _CENTRED
-    return (closed_on_block & centred).astype(np.float64)
+    if getattr(o, "ndim", None) == 1:  # one observation (a single env's step): plain floats
+        left, right = o[slice(*GRIPPER_STATE)].tolist()
+        x, y, z = o[slice(*OBJECT_REL_POS)].tolist()
+        held = lo < left < hi and lo < right < hi and math.sqrt(x * x + y * y + z * z) < _CENTRED
+        return 1.0 if held else 0.0
+    tensor = is_tensor(o)
+    o = TORCH.to_float(o) if tensor else np.asarray(o, dtype=np.float64)
+    fingers = o[..., slice(*GRIPPER_STATE)]
+    closed_on_block = ((fingers > lo) & (fingers < hi)).all(-1)
+    rel = o[..., slice(*OBJECT_REL_POS)]
+    x, y, z = rel[..., 0], rel[..., 1], rel[..., 2]
+    squared = x * x + y * y + z * z  # summed as the single path sums
+    centred = (squared.sqrt() if tensor else np.sqrt(squared)) < _CENTRED
+    held = closed_on_block & centred
+    return TORCH.to_float(held) if tensor else held.astype(np.float64)
 
 
 def fetch_obs_adapter() -> DictObsAdapter:

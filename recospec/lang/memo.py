@@ -20,14 +20,49 @@ def by_identity(maxsize: int = 1024) -> Callable[[F], F]:
 
         @functools.wraps(fn)
         def wrapper(*args: Any) -> Any:
-            key = tuple(id(a) for a in args)
-            hit = cache.get(key)
-            if hit is not None and all(x is y for x, y in zip(hit[0], args)):
-                return hit[1]
+            if len(args) == 1:  # the common cases without building generators
+                key: Any = id(args[0])
+                hit = cache.get(key)
+                if hit is not None and hit[0][0] is args[0]:
+                    return hit[1]
+            elif len(args) == 2:
+                key = (id(args[0]), id(args[1]))
+                hit = cache.get(key)
+                if hit is not None and hit[0][0] is args[0] and hit[0][1] is args[1]:
+                    return hit[1]
+            else:
+                key = tuple(id(a) for a in args)
+                hit = cache.get(key)
+                if hit is not None and all(x is y for x, y in zip(hit[0], args)):
+                    return hit[1]
             if len(cache) >= maxsize:
                 cache.clear()
             result = fn(*args)
             cache[key] = (args, result)
+            return result
+
+        wrapper.cache_clear = cache.clear  # type: ignore[attr-defined]
+        return wrapper  # type: ignore[return-value]
+
+    return decorate
+
+
+def by_first_identity(maxsize: int = 4096) -> Callable[[F], F]:
+    """Memoize ``fn(node, *rest)``: the node by identity (kept alive while cached, so its id is
+    never reused), the other arguments by value (they must be hashable)."""
+    def decorate(fn: F) -> F:
+        cache: dict[tuple[Any, ...], tuple[Any, Any]] = {}
+
+        @functools.wraps(fn)
+        def wrapper(first: Any, *rest: Any) -> Any:
+            key = (id(first), *rest)
+            hit = cache.get(key)
+            if hit is not None and hit[0] is first:
+                return hit[1]
+            if len(cache) >= maxsize:
+                cache.clear()
+            result = fn(first, *rest)
+            cache[key] = (first, result)
             return result
 
         wrapper.cache_clear = cache.clear  # type: ignore[attr-defined]

@@ -12,14 +12,13 @@ from __future__ import annotations
 from collections.abc import Mapping
 from dataclasses import dataclass
 
-import numpy as np
-
 from recospec.compiler.plan import Plan
-from recospec.engine.backends import ARRAY, SCALAR
+from recospec.engine.backends import SCALAR
 from recospec.engine.bound import Bound
 from recospec.engine.closures import Grounder
+from recospec.engine.fuse import fuse
 from recospec.engine.requirements import NO_REQUIREMENTS
-from recospec.engine.state import full_rows, make_view
+from recospec.engine.state import make_view
 from recospec.lang import ir
 
 OFF = "off"  # a term's gate in a stage where it is off: it neither pays nor costs
@@ -67,26 +66,47 @@ class Bundle:
         self.slots = [s for b in bounds for s in b.triggers]
         self.latches = list(dict.fromkeys(s for b in bounds for s in b.latches))
         self.stages = len(plan.completions)
+        self.names = tuple(t.name for t in self.terms)
+        if backend is SCALAR:
+            # the per-step path (engine/fuse.py): every potential in one function, and per
+            # tracked stage (and `done`) every gate in one function, constants folded in
+            self.potentials = fuse([t.phi for t in self.terms], wrap=SCALAR.sanitize)
+            self._gate_rows = [
+                fuse([_gate_entry(t, u, self.stages) for t in self.terms], wrap=SCALAR.to_float)
+                for u in range(self.stages + 1)
+            ]
+            self._done = [None if c is None else fuse([c], wrap=bool) for c in self.completions]
+        # whether a step can move the stage (some completion) or update a memory (some latch)
+        self.advances = any(c is not None for c in self.completions)
+        # batches: per term, its distinct gates and the stages each holds in (a lookup table
+        # indexed by the stage; `done` is the last entry, where every term is off)
+        self._choices = [_choices(t, self.stages) for t in self.terms]
+        self._tables: dict = {}
 
     # ---- the trigger ------------------------------------------------------------------
 
-    def measure(self, trigger_state: Mapping, *, batched: bool) -> None:
+    def measure(self, trigger_state: Mapping, *, batched: bool, device=None) -> None:
         """Measure the at_trigger values, reading only what they need from the trigger state."""
+        backend = self.backend if batched else None
         for slot in self.slots:
-            slot.measure(make_view(trigger_state, slot.inner.reads.keys, batched))
+            slot.measure(make_view(trigger_state, slot.inner.reads.keys, batched, backend, device))
 
-    def start(self, view: dict, u0: int, size: int | None = None):
+    def start(self, view: dict, u0: int, size: int | None = None, like=None):
         """The stage machine at the trigger: latches from the trigger state, then ``u0``
         advanced through every completion that already holds there."""
         for latch in self.latches:
             latch.reset(view, self.backend)
         if self.backend is SCALAR:
             return self.advance(u0, view)
-        return self.advance(np.full(size, u0, dtype=np.int64), view)
+        return self.advance(self.backend.stages(size, u0, like), view)
 
     # ---- one step ----------------------------------------------------------------------
 
-    def gate(self, term: BoundTerm, u, view: dict, size: int | None = None):
+    def gates(self, u: int, view: dict) -> list[float]:
+        """Every term's gate in stage ``u`` on a single state: ``gate(t, u, view)`` for each."""
+        return self._gate_rows[u if self.stages else 0](view)
+
+    def gate(self, term: BoundTerm, u, view: dict, size: int | None = None, like=None):
         """The term's gate in stage ``u`` (per row for a batch): 1 untracked, 0 once done."""
         if self.backend is SCALAR:
             if not term.gates:
@@ -95,32 +115,44 @@ class Bundle:
             if g is OFF:
                 return 0.0
             return 1.0 if g is None else SCALAR.to_float(g.fn(view))
+        xp = self.backend
         if not term.gates:
-            return np.ones(size)
-        out = np.zeros(size)
-        for i in np.unique(u[u < self.stages]).tolist():
-            g = term.gates[i]
-            if g is OFF:
+            return xp.ones(size, like)
+        out = xp.zeros(size, like)
+        for j, (stages, g) in enumerate(self._choices[self.terms.index(term)]):
+            mask = self._table(term, j, stages, xp, like)[u]
+            if not xp.has(mask):
                 continue
-            value = np.ones(size) if g is None else full_rows(ARRAY.to_float(g.fn(view)), size)
-            out = np.where(u == i, value, out)
+            value = xp.ones(size, like) if g is None else xp.rows(xp.to_float(g.fn(view)), size, like)
+            out = xp.where(mask, value, out)  # the masks of a term's choices are disjoint
         return out
+
+    def _table(self, term: BoundTerm, j: int, stages: tuple[int, ...], xp, like):
+        key = (term.name, j, xp.name, str(like))
+        table = self._tables.get(key)
+        if table is None:
+            table = self._tables[key] = xp.table(
+                [i in stages for i in range(self.stages + 1)], "bool", like)
+        return table
 
     def advance(self, u, next_view: dict):
         """The stage after a step: forward through each stage whose completion holds, in order."""
         if self.backend is SCALAR:
             while u < self.stages:
-                c = self.completions[u]
-                if c is None or not c.fn(next_view):
+                done = self._done[u]
+                if done is None or not done(next_view)[0]:
                     break
                 u += 1
             return u
+        xp = self.backend
         for i in range(self.stages):  # ascending: a row may complete several stages at once
             c = self.completions[i]
-            if c is None or not bool(np.any(u == i)):
+            if c is None:
                 continue
-            done = np.asarray(c.fn(next_view), dtype=bool)
-            u = np.where((u == i) & done, i + 1, u)
+            here = u == i
+            if not xp.has(here):
+                continue
+            u = xp.where(here & xp.bools(c.fn(next_view)), i + 1, u)
         return u
 
     def remember(self, next_view: dict) -> None:
@@ -129,58 +161,23 @@ class Bundle:
             latch.update(next_view, self.backend)
 
 
-def shares(bundle: Bundle, u, gates, phis, size: int | None = None) -> list:
-    """Each term's share of progress within stage ``u`` (potential variant): its gated
-    potential clipped to [0, 1], over the number of terms on in that stage; 0 when off."""
-    stages = bundle.stages
-    if size is None:
-        if stages and u >= stages:
-            return [0.0] * len(phis)
-        on = [not (t.gates and t.gates[u] is OFF) for t in bundle.terms]
-        count = sum(on)
-        return [min(max(g * phi, 0.0), 1.0) / count if o else 0.0
-                for o, g, phi in zip(on, gates, phis)]
-    live = u < stages if stages else np.ones(size, dtype=bool)
-    on = [live & (_on_rows(t, u, stages) if t.gates else True) for t in bundle.terms]
-    count = np.zeros(size)
-    for o in on:
-        count = count + o
-    safe = np.maximum(count, 1.0)
-    return [np.where(o, np.minimum(np.maximum(g * phi, 0.0), 1.0) / safe, 0.0)
-            for o, g, phi in zip(on, gates, phis)]
+def _choices(term: BoundTerm, stages: int) -> list[tuple[tuple[int, ...], Bound | None]]:
+    """A term's gates grouped: (the stages it holds in, the gate or None for always on); stages
+    where the term is off, and `done`, are in none (the gate is 0 there)."""
+    groups: dict[int, tuple[list[int], Bound | None]] = {}
+    for i, g in enumerate(term.gates[:stages]):
+        if g is OFF:
+            continue
+        groups.setdefault(id(g), ([], g))[0].append(i)
+    return [(tuple(idx), g) for idx, g in groups.values()]
 
 
-def sum_rows(values: list, size: int) -> np.ndarray:
-    """Sum in list order (the scalar path's order, so a row equals its single evaluation)."""
-    total = np.zeros(size)
-    for v in values:
-        total = total + v
-    return total
-
-
-def _on_rows(term, u: np.ndarray, stages: int) -> np.ndarray:
-    off = np.array([g is OFF for g in term.gates] + [True], dtype=bool)
-    return ~off[np.minimum(u, stages)]
-
-
-
-def latch_rows(groups, n: int) -> list[np.ndarray]:
-    """Each latch's memory over the whole batch (slots in bundle order)."""
-    out: list[np.ndarray] = []
-    for index, bundle in groups:
-        for i, latch in enumerate(bundle.latches):
-            if i == len(out):
-                out.append(np.zeros(n, dtype=bool))
-            if index is None:
-                out[i] = np.asarray(latch.seen, dtype=bool).copy()
-            else:
-                out[i][index] = latch.seen
-    return out
-
-
-def restore_latch_rows(groups, saved: list[np.ndarray], keep: np.ndarray) -> None:
-    """Put back the memories of the rows that were not re-triggered."""
-    for index, bundle in groups:
-        for i, latch in enumerate(bundle.latches[: len(saved)]):
-            rows = slice(None) if index is None else index
-            latch.seen = np.where(keep[rows], saved[i][rows], latch.seen)
+def _gate_entry(term: BoundTerm, u: int, stages: int):
+    """What :meth:`Bundle.gate` gives for ``term`` in stage ``u`` on a single state, as a
+    constant (1.0 untracked or always on, 0.0 off or done) or the bound gate."""
+    if not term.gates:
+        return 1.0
+    g = term.gates[u] if u < stages else OFF
+    if g is OFF:
+        return 0.0
+    return 1.0 if g is None else g

@@ -12,8 +12,6 @@ from __future__ import annotations
 from collections.abc import Mapping
 from typing import Any
 
-import numpy as np
-
 from recospec.compiler.plan import Plan
 from recospec.compiler.roles import RoleSolver, needed_roles
 from recospec.compiler.vocabulary import vocabulary
@@ -22,27 +20,39 @@ from recospec.engine.bound import GroundingError
 from recospec.engine.closures import Grounder
 from recospec.engine.requirements import NO_REQUIREMENTS, Requirements
 from recospec.engine.state import (
+    array_backend,
     batch_len,
-    full_rows,
+    first_leaf,
     is_batched,
     make_view,
     merge_rows,
     state_row,
     take_rows,
+    to_host,
 )
-from recospec.errors import StateError
+from recospec.errors import StateError, UsageError
 from recospec.lang import ir
 from recospec.lang.analysis import reads_state
-from recospec.reward.bundle import Bundle, latch_rows, restore_latch_rows, shares, sum_rows
-from recospec.reward.output import TERM_FIELDS, RewardOutput, TermValue
+from recospec.reward import batch, single
+from recospec.reward.bundle import Bundle
+from recospec.reward.output import RewardOutput
 from recospec.reward.penalties import ActionPenalties
 from recospec.reward.trigger import check_filters_batched, resolve_roles
+
+BACKENDS = ("auto", "numpy", "torch")
 
 
 class CompiledReward:
     """A reward compiled from a spec and a descriptor. Call it as ``reward(s, a_r, s')``."""
 
-    def __init__(self, spec: ir.Spec, plan: Plan):
+    def __init__(self, spec: ir.Spec, plan: Plan, *, backend: str = "auto", device: Any = None):
+        if backend not in BACKENDS:
+            raise UsageError(f"expected a backend in {', '.join(BACKENDS)}, found {backend!r}")
+        self.backend = backend  # batches: "auto" (torch for tensor states), "numpy" or "torch"
+        self.device = device  # torch: where the reward's tensors live (default: the state's)
+        self._xp: Any = ARRAY
+        self._device: Any = None
+        self._paid_tables: dict = {}
         self.spec = spec
         self.plan = plan
         self.task = spec.tasks[plan.task]
@@ -63,7 +73,6 @@ class CompiledReward:
         self._paid = [0.0]
         for amount in plan.pays:
             self._paid.append(self._paid[-1] + float(amount))
-        self._paid_rows = np.asarray(self._paid)
         # roles whose filters read state are re-checked on every trigger, even when the static
         # check found a single candidate: the scene must show the failure the descriptor claims
         self._state_filtered = any(
@@ -74,7 +83,7 @@ class CompiledReward:
         self._candidates = self._candidate_assignments()
         self._probes = [Bundle(spec, self.task, plan, a, SCALAR) for a in self._candidates[:64]]
         self.requirements = self._union_requirements()
-        self._groups: list[tuple[np.ndarray | None, Bundle]] = []
+        self._groups: list[tuple[Any, Bundle]] = []  # (rows or None for all, bundle)
         self._bundles: dict[tuple, Bundle] = {}
         self._batched: bool | None = None
         self._trigger: Mapping | None = None
@@ -133,7 +142,7 @@ class CompiledReward:
     def _bundle(self, assignment: dict[str, str], backend) -> Bundle:
         """The terms grounded in ``assignment``, built once per assignment and backend: a reset
         re-measures their trigger values and memories, it does not ground them again."""
-        key = (tuple(sorted(assignment.items())), backend.batched)
+        key = (tuple(sorted(assignment.items())), backend.name)
         bundle = self._bundles.get(key)
         if bundle is None:
             if len(self._bundles) >= 256:
@@ -166,26 +175,30 @@ class CompiledReward:
             self._u = bundle.start(make_view(trigger_state, bundle.keys, False), u0)
             self._groups = [(None, bundle)]
         else:
+            xp = self._xp = self._array_backend(trigger_state)
             rows: dict[tuple, list[int]] = {}
             if not self.plan.deferred and self._state_filtered:
                 self._check_filters_batched(trigger_state)  # vectorized: one pass for N rows
                 rows[tuple(sorted(self._fixed.items()))] = []
             elif self.plan.deferred:
-                for i in range(batch_len(trigger_state)):
-                    assignment = self._resolve(state_row(trigger_state, i))
+                host = to_host(trigger_state)  # one copy of a device batch, then rows
+                for i in range(batch_len(host)):
+                    assignment = self._resolve(state_row(host, i))
                     rows.setdefault(tuple(sorted(assignment.items())), []).append(i)
             else:
                 rows[tuple(sorted(self._fixed.items()))] = []
             self._groups = []
             n = batch_len(trigger_state)
-            self._u = np.full(n, u0, dtype=np.int64)
+            like = self._device
+            self._u = xp.stages(n, u0, like)
             for key, idx in rows.items():
-                bundle = self._bundle(dict(key), ARRAY)
-                index = np.asarray(idx, dtype=np.intp)
+                bundle = self._bundle(dict(key), xp)
+                index = xp.index(idx, like)
                 sub = trigger_state if len(rows) == 1 else take_rows(trigger_state, index)
-                bundle.measure(sub, batched=True)
-                size = n if len(rows) == 1 else len(index)
-                start = bundle.start(make_view(sub, bundle.keys, True), u0, size)
+                bundle.measure(sub, batched=True, device=like)
+                size = n if len(rows) == 1 else len(idx)
+                view = make_view(sub, bundle.keys, True, xp, like)
+                start = bundle.start(view, u0, size, like)
                 if len(rows) == 1:
                     self._u = start
                 else:
@@ -197,6 +210,30 @@ class CompiledReward:
         if not keep_history:
             self.penalties.reset()
         self._ready = True
+
+    def _array_backend(self, state: Mapping):
+        """The batched backend: from the trigger state's values (``backend="auto"``) or as
+        chosen; for torch, also where the reward's tensors live."""
+        if self.backend == "numpy":
+            self._device = None
+            return ARRAY
+        if self.backend == "auto" and array_backend(state) is ARRAY:
+            self._device = None
+            return ARRAY
+        from recospec.engine.torch_backend import TORCH, is_tensor
+
+        leaf = first_leaf(state)
+        self._device = self.device if self.device is not None else (
+            leaf.device if is_tensor(leaf) else None)
+        return TORCH
+
+    def _paid_table(self, xp, like):
+        """What M4 has paid before each stage, as a lookup table of the backend (per device)."""
+        key = (xp.name, str(like))
+        table = self._paid_tables.get(key)
+        if table is None:
+            table = self._paid_tables[key] = xp.table(self._paid, "float", like)
+        return table
 
     def _check_filters_batched(self, trigger_state: Mapping) -> None:
         check_filters_batched(self, trigger_state)
@@ -227,8 +264,8 @@ class CompiledReward:
         bundle = self._single_bundle()
         view = make_view(state, bundle.keys, False)
         next_view = make_view(next_state, bundle.keys, False)
-        return self._single(bundle, view, self._potentials(bundle, view), action, next_view,
-                            self._potentials(bundle, next_view))
+        return single.evaluate(self, bundle, view, single.potentials(bundle, view), action, next_view,
+                            single.potentials(bundle, next_view))
 
     def _single_bundle(self) -> Bundle:
         bundle = self._groups[0][1]
@@ -236,52 +273,11 @@ class CompiledReward:
             raise StateError("expected a batched state: the reward was reset with a batch")
         return bundle
 
-    @staticmethod
-    def _potentials(bundle: Bundle, view: dict) -> list[float]:
-        sanitize = SCALAR.sanitize
-        return [sanitize(t.phi.fn(view)) for t in bundle.terms]
-
-    def _single(self, bundle: Bundle, view: dict, phis: list[float], action, next_view: dict,
-                next_phis: list[float]) -> RewardOutput:
-        ops = SCALAR
-        u = self._u
-        nu = bundle.advance(u, next_view) if self.stage_names else u
-        total = 0.0
-        terms: dict[str, TermValue] = {}
-        gates = [bundle.gate(t, u, view) for t in bundle.terms]
-        if self.variant == "potential":
-            ngates = [bundle.gate(t, nu, next_view) for t in bundle.terms]
-            parts = shares(bundle, u, gates, phis)
-            nparts = shares(bundle, nu, ngates, next_phis)
-            for t, phi, nphi, g, c, nc in zip(bundle.terms, phis, next_phis, gates, parts, nparts):
-                contribution = ops.sanitize(self.gamma * nc - c)
-                terms[t.name] = TermValue(phi, nphi, nphi - phi, g, contribution)
-                total += contribution
-            staged = self.gamma * nu - u if self.stage_names else 0.0
-            rank, nrank = (u, nu) if self.stage_names else (0, 0)
-            potential = (rank + sum(parts), nrank + sum(nparts))
-        else:
-            potential = None
-            for t, phi, nphi, g in zip(bundle.terms, phis, next_phis, gates):
-                contribution = g * (nphi - phi)
-                terms[t.name] = TermValue(phi, nphi, nphi - phi, g, contribution)
-                total += contribution
-            staged = self._paid[nu] - self._paid[u] if self.stage_names else 0.0
-        total += staged
-        bundle.remember(next_view)
-        self._u = nu
-        penalties = self.penalties(action, batched=False)
-        for value in penalties.values():
-            total -= value
-        return RewardOutput(total=ops.sanitize(total), terms=terms, penalties=penalties,
-                            stage=self._stage_name(u), next_stage=self._stage_name(nu),
-                            stage_reward=staged, potential=potential)
-
     def _stage_name(self, u):
         if not self.stage_names:
             return None
-        if isinstance(u, np.ndarray):
-            return u.copy()
+        if self._batched:
+            return self._xp.copy(u)
         return self.stage_names[u]
 
     @property
@@ -299,87 +295,55 @@ class CompiledReward:
         if not self._ready or self._stream is None:
             raise StateError("expected reset(trigger_state) before step(), found none")
         if self._batched:
-            out = self(self._stream, action, next_state)
-            self._stream = next_state
+            stream = self._stream
+            state, cached = stream if isinstance(stream, tuple) else (stream, None)
+            self._check_batch(state, next_state)
+            out, views = batch.evaluate(self, state, action, next_state, cached)
+            self._stream = (next_state, views) if views is not None else next_state
             return out
         bundle = self._single_bundle()
-        if not isinstance(self._stream, tuple):
-            view = make_view(self._stream, bundle.keys, False)
-            self._stream = (view, self._potentials(bundle, view))
-        view, phis = self._stream
-        next_view = make_view(next_state, bundle.keys, False)
-        next_phis = self._potentials(bundle, next_view)
-        out = self._single(bundle, view, phis, action, next_view, next_phis)
+        return self._step_single(bundle, action, make_view(next_state, bundle.keys, False))
+
+    def step_view(self, action, next_view: dict) -> RewardOutput:
+        """:meth:`step` on a single state already in the engine's flat view form
+        (``make_view``: ``("pos", e) -> (x, y, z)`` floats, numbers, bools), as an adapter's
+        ``view`` gives it: the wrappers' per-step path, which skips building and re-reading the
+        nested state. The view may hold more keys than the reward reads."""
+        if not self._ready or self._stream is None:
+            raise StateError("expected reset(trigger_state) before step(), found none")
+        if self._batched:
+            raise StateError("expected a batched state for a reward reset with a batch, "
+                             "found a single state's view")
+        bundle = self._single_bundle()
+        stream = self._stream
+        if stream.__class__ is not tuple:
+            view = make_view(stream, bundle.keys, False)
+            stream = (view, single.potentials(bundle, view))
+        next_phis = single.potentials(bundle, next_view)
+        out = single.evaluate(self, bundle, stream[0], stream[1], action, next_view, next_phis)
+        self._stream = (next_view, next_phis)
+        return out
+
+    def _step_single(self, bundle: Bundle, action, next_view: dict) -> RewardOutput:
+        stream = self._stream
+        if stream.__class__ is not tuple:
+            view = make_view(stream, bundle.keys, False)
+            stream = (view, single.potentials(bundle, view))
+        view, phis = stream
+        next_phis = single.potentials(bundle, next_view)
+        out = single.evaluate(self, bundle, view, phis, action, next_view, next_phis)
         self._stream = (next_view, next_phis)
         return out
 
     def _evaluate_batch(self, state, action, next_state) -> RewardOutput:
-        n = batch_len(state)
-        potential = self.variant == "potential"
-        ops = ARRAY
-        names = [t.name for t in self.plan.terms]
-        fields: dict[str, dict[str, np.ndarray]] = {k: {} for k in TERM_FIELDS}
-        total = np.zeros(n)
-        u_all = self._u
-        nu_all = u_all.copy()
-        staged_all = np.zeros(n)
-        phi_all, nphi_all = (np.zeros(n), np.zeros(n)) if potential else (None, None)
-        for index, bundle in self._groups:
-            if bundle.backend is not ARRAY:
-                raise StateError("expected a single state: the reward was reset with one")
-            sub_s = state if index is None else take_rows(state, index)
-            sub_n = next_state if index is None else take_rows(next_state, index)
-            view, next_view = make_view(sub_s, bundle.keys, True), make_view(sub_n, bundle.keys, True)
-            size = n if index is None else len(index)
-            u = u_all if index is None else u_all[index]
-            nu = bundle.advance(u, next_view) if self.stage_names else u
-            phis = [full_rows(ops.sanitize(t.phi.fn(view)), size) for t in bundle.terms]
-            nphis = [full_rows(ops.sanitize(t.phi.fn(next_view)), size) for t in bundle.terms]
-            gates = [bundle.gate(t, u, view, size) for t in bundle.terms]
-            sub_total = np.zeros(size)
-            if potential:
-                ngates = [bundle.gate(t, nu, next_view, size) for t in bundle.terms]
-                parts = shares(bundle, u, gates, phis, size)
-                nparts = shares(bundle, nu, ngates, nphis, size)
-                contributions = [ops.sanitize(self.gamma * nc - c) for c, nc in zip(parts, nparts)]
-                rank, nrank = (u, nu) if self.stage_names else (np.zeros(size), np.zeros(size))
-                sub_phi, sub_nphi = rank + sum_rows(parts, size), nrank + sum_rows(nparts, size)
-                if index is None:
-                    phi_all, nphi_all = sub_phi, sub_nphi
-                else:
-                    phi_all[index], nphi_all[index] = sub_phi, sub_nphi
-            else:
-                contributions = [g * (nphi - phi) for g, phi, nphi in zip(gates, phis, nphis)]
-            for t, phi, nphi, gate, contribution in zip(bundle.terms, phis, nphis, gates,
-                                                         contributions):
-                sub_total = sub_total + contribution
-                for key, value in (("phi", phi), ("next_phi", nphi), ("delta", nphi - phi),
-                                   ("gate", gate), ("contribution", contribution)):
-                    if index is None:
-                        fields[key][t.name] = value
-                    else:
-                        fields[key].setdefault(t.name, np.zeros(n))[index] = value
-            if not self.stage_names:
-                staged = np.zeros(size)
-            elif potential:
-                staged = self.gamma * nu - u
-            else:
-                staged = self._paid_rows[nu] - self._paid_rows[u]
-            sub_total = sub_total + staged
-            bundle.remember(next_view)
-            if index is None:
-                total, nu_all, staged_all = sub_total, nu, staged
-            else:
-                total[index], nu_all[index], staged_all[index] = sub_total, nu, staged
-        self._u = nu_all
-        terms = {nm: TermValue(*(fields[k][nm] for k in TERM_FIELDS)) for nm in names}
-        penalties = self.penalties(action, batched=True, n=n)
-        for value in penalties.values():
-            total = total - value
-        return RewardOutput(total=ops.sanitize(total), terms=terms, penalties=penalties,
-                            stage=self._stage_name(u_all), next_stage=self._stage_name(nu_all),
-                            stage_reward=staged_all,
-                            potential=(phi_all, nphi_all) if potential else None)
+        self._check_batch(state, next_state)
+        return batch.evaluate(self, state, action, next_state)[0]
+
+    def _check_batch(self, state, next_state) -> None:
+        if (self._xp is not ARRAY and self.backend == "auto"
+                and array_backend(next_state) is not self._xp):
+            raise StateError("expected a state of torch tensors, as at reset, found numpy "
+                             "values (pass backend='torch' to read them as tensors)")
 
     def reset_rows(self, rows, trigger_state: Mapping) -> None:
         """Re-trigger some rows of a batched reward (sub-envs of a vector env that reset).
@@ -390,17 +354,20 @@ class CompiledReward:
         """
         if not self._batched or self._trigger is None:
             raise StateError("expected a batched reward reset with a batch, found a single one")
-        rows = np.asarray(rows, dtype=np.intp)
+        xp = self._xp
+        rows = xp.index(rows, self._device)
         merged = merge_rows(self._trigger, trigger_state, rows)
         stream = self._stream
-        stage, latches = self._u.copy(), latch_rows(self._groups, len(self._u))
+        state = stream[0] if isinstance(stream, tuple) else stream
+        stage, latches = xp.copy(self._u), batch.latch_rows(self)
         self._install(merged, keep_history=True)
-        keep = np.ones(len(self._u), dtype=bool)
+        keep = xp.bools(xp.ones(len(self._u), self._device))
         keep[rows] = False
-        self._u = np.where(keep, stage, self._u)
-        restore_latch_rows(self._groups, latches, keep)
-        self._stream = merge_rows(stream, trigger_state, rows) if isinstance(stream, Mapping) else stream
-        self.penalties.reset_rows(rows)
+        self._u = xp.where(keep, stage, self._u)
+        batch.restore_latch_rows(self, latches, keep)
+        # the re-triggered rows' potentials change with their trigger: nothing cached is kept
+        self._stream = merge_rows(state, trigger_state, rows) if isinstance(state, Mapping) else state
+        self.penalties.reset_rows(rows, xp)
 
 
 def _completion_roles(failure: ir.FailureDecl, plan: Plan) -> set[str]:

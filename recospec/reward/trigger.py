@@ -9,11 +9,8 @@ from __future__ import annotations
 
 from collections.abc import Mapping
 
-import numpy as np
-
 from recospec.compiler.roles import needed_roles
 from recospec.descriptor.rejection import Reason, Rejection
-from recospec.engine.backends import ARRAY
 from recospec.engine.closures import Grounder
 from recospec.engine.state import make_view, state_row
 from recospec.errors import DescriptorError
@@ -50,22 +47,24 @@ def resolve_roles(reward, trigger_row: Mapping) -> dict[str, str]:
 
 
 def check_filters_batched(reward, trigger_state: Mapping) -> None:
-    """Statically resolved roles whose filters read state, checked on every batch row at once.
+    """Statically resolved roles whose filters read state, checked on every batch row at once
+    (on the reward's batched backend: numpy, or torch on its device).
 
     A row whose scene does not satisfy a filter rejects exactly as a single trigger would.
     """
-    grounder = Grounder(reward.spec, reward.task, ARRAY)
+    xp = reward._xp
+    grounder = Grounder(reward.spec, reward.task, xp)
     ok = None
     for name in needed_roles(reward._failure, reward._needed):
         role = reward._failure.role(name)
         if role is None or role.where is None or not reads_state(reward.spec, role.where):
             continue
         bound = grounder.bind(role.where, reward._fixed)
-        view = make_view(trigger_state, bound.reads.keys, True)
+        view = make_view(trigger_state, bound.reads.keys, True, xp, reward._device)
         for slot in bound.triggers:
             slot.measure(view)
-        verdict = np.asarray(bound.fn(view), dtype=bool)
+        verdict = xp.bools(bound.fn(view))
         ok = verdict if ok is None else ok & verdict
-    if ok is not None and not bool(np.all(ok)):
-        bad = int(np.flatnonzero(~ok)[0])
+    if ok is not None and not xp.all(ok):
+        bad = xp.nonzero(~ok)[0]
         resolve_roles(reward, state_row(trigger_state, bad))  # raises the rejection for that row

@@ -43,3 +43,25 @@ def test_fingerprints_match_the_golden_record():
     if os.environ.get("RECOSPEC_UPDATE_GOLDEN"):
         GOLDEN.write_text(json.dumps(now, indent=2, sort_keys=True) + "\n")
     assert json.loads(GOLDEN.read_text()) == now
+
+
+def test_spliced_plan_fingerprint_equals_the_whole_dump():
+    """The plan fingerprint splices each expression's JSON in: the same hash as dumping the
+    payload at once, also when a name holds the placeholder's mark (then it dumps at once)."""
+    import dataclasses
+    import hashlib
+
+    from recospec.compiler.fingerprint import _MARK, _payload, plan_fingerprint
+    from recospec.lang import ir
+
+    def whole(spec, plan) -> str:
+        text = json.dumps(_payload(spec, plan, ir.strip_spans), sort_keys=True)
+        return hashlib.sha256(text.encode()).hexdigest()[:32]
+
+    for task, desc in DESCRIPTORS.items():
+        spec = spec_of(task)
+        for v in ("M2", "M4", "potential"):
+            plan = plan_of(spec, desc, variant=v)
+            assert plan_fingerprint(spec, plan) == whole(spec, plan) == plan.fingerprint
+            odd = dataclasses.replace(plan, pool=(*plan.pool, f"{_MARK}0"), task=f"{_MARK}1")
+            assert plan_fingerprint(spec, odd) == whole(spec, odd)
