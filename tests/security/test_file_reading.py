@@ -17,7 +17,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from conftest import TRACE, TRACE_DESC, cli_proc, one_error_line
+from security_helpers import TRACE, TRACE_DESC, cli_proc, one_error_line
 
 
 @pytest.fixture

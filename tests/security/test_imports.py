@@ -9,7 +9,7 @@ ours outside the spec's tree, reached every way an import can name a path.
 from __future__ import annotations
 
 import pytest
-from conftest import cli
+from security_helpers import cli
 
 SECRET = "RECOSPEC_TEST_SECRET=sk-do-not-print-me"
 

@@ -14,7 +14,7 @@ import shutil
 from pathlib import Path
 
 import pytest
-from conftest import SPECS
+from security_helpers import SPECS
 
 from recospec.lang import cache
 from recospec.lang.ir import strip_spans
