@@ -69,3 +69,17 @@ class NotFoundError(RecoError):
     """What a command was asked to show does not exist (a library entry, a task's logs): exit 1."""
 
     exit_code = 1
+
+
+class RecoWarning(UserWarning):
+    """Root of the warnings recospec issues: something that works but is probably not meant.
+
+    A warning, not an error, because the result is still well defined (a contact that can never
+    happen reads False); callers who want it fatal filter it with
+    ``warnings.simplefilter("error", RecoWarning)``.
+    """
+
+
+class BindWarning(RecoWarning):
+    """An adapter bound an entity, but a channel it serves can never change (a geom that never
+    collides makes every contact of it False forever)."""

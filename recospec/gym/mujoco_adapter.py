@@ -15,6 +15,7 @@ any finger (or, without fingers, any geom of the gripper entity) touches ``e``.
 from __future__ import annotations
 
 import difflib
+import warnings
 from collections.abc import Callable, Mapping, Sequence
 from typing import Any
 
@@ -22,8 +23,9 @@ import mujoco
 import numpy as np
 
 from recospec.engine.requirements import Requirements
-from recospec.errors import BindError, UsageError
+from recospec.errors import BindError, BindWarning, UsageError
 from recospec.gym.adapter import empty_state, required
+from recospec.gym.collision_check import colliding_geoms, never_colliding_message
 from recospec.gym.contact_table import ContactTable, geoms_of_bodies, opposed, subtree_bodies
 
 ObjType = str  # "body" | "site" | "joint" | "geom"
@@ -100,6 +102,7 @@ class MujocoAdapter:
         self.gripper = gripper
         self.requirements: Requirements | None = None
         self._inners: dict[int, tuple[Any, tuple[Any, Any]]] = {}
+        self._warned: set[str] = set()  # never-colliding warnings already given, once each
 
     @staticmethod
     def _check_source(entity: str, source: Any) -> None:
@@ -137,8 +140,27 @@ class MujocoAdapter:
         if problems:
             raise BindError("cannot bind the reward to this MuJoCo model:\n  " + "\n  ".join(problems))
         self._plan(model, requirements, bindings, fingers)
+        uses_fingers = bool(requirements.grasp) or bool(touched)
+        self._warn_never_colliding(model, bindings, needs_geoms, fingers if uses_fingers else [])
         self._inners.clear()
         self.requirements = requirements
+
+    def _warn_never_colliding(self, model, bindings, needs_geoms, fingers) -> None:
+        """Warn (once per adapter and entity) about contact sources no geom of which can
+        collide: their contacts would read False forever, and a gate on them never opens."""
+        owners = [(f"entity {e!r}", bindings[e].geoms) for e in sorted(needs_geoms)
+                  if isinstance(bindings.get(e), _Binding)]
+        owners += [(f"finger {name!r} of {self.gripper!r}", geoms)
+                   for name, geoms in zip(self.fingers, fingers)]
+        can = None
+        for owner, geoms in owners:
+            if owner in self._warned:
+                continue
+            can = colliding_geoms(model) if can is None else can
+            message = never_colliding_message(model, owner, geoms, can)
+            if message:
+                self._warned.add(owner)
+                warnings.warn(message, BindWarning, stacklevel=3)
 
     def _resolve(self, model, entity: str, problems: list[str]) -> _Binding | Callable | None:
         source = self.entities.get(entity, entity)
