@@ -50,6 +50,7 @@ def never_colliding_message(model, owner: str, geoms: list[int], can: np.ndarray
     more = f" and {len(geoms) - _SHOWN} more" if len(geoms) > _SHOWN else ""
     return (
         f"{owner}: its contacts can never be True: no geom of it can collide, "
-        f"{'; '.join(parts)}{more}. Map it to an object whose geoms collide, or give the "
-        f"geoms matching contype/conaffinity bits"
+        f"{'; '.join(parts)}{more}. Read its contacts from geoms that collide "
+        f"({{'pos': ..., 'contact': ('geom', '<name>')}} in MujocoAdapter's entities), or give "
+        f"the geoms matching contype/conaffinity bits"
     )

@@ -27,9 +27,10 @@ from recospec.errors import BindError, BindWarning, UsageError
 from recospec.gym.adapter import empty_state, required
 from recospec.gym.collision_check import colliding_geoms, never_colliding_message
 from recospec.gym.contact_table import ContactTable, geoms_of_bodies, opposed, subtree_bodies
+from recospec.gym.mujoco_sources import CONTACT_SEARCH_ORDER, SEARCH_ORDER, parse_sources
 
 ObjType = str  # "body" | "site" | "joint" | "geom"
-EntitySource = str | tuple[ObjType, str] | Callable[[Any], Any]
+EntitySource = str | tuple[ObjType, str] | Callable[[Any], Any] | Mapping[str, Any]
 
 _OBJ = {
     "body": mujoco.mjtObj.mjOBJ_BODY,
@@ -37,7 +38,7 @@ _OBJ = {
     "joint": mujoco.mjtObj.mjOBJ_JOINT,
     "geom": mujoco.mjtObj.mjOBJ_GEOM,
 }
-_SEARCH_ORDER = ("body", "site", "joint")
+_SEARCH_ORDER = SEARCH_ORDER
 _ANGLE_JOINTS = (int(mujoco.mjtJoint.mjJNT_HINGE), int(mujoco.mjtJoint.mjJNT_SLIDE))
 _OPPOSED = -0.5  # cos(120 deg): two finger normals at least this far apart grip from both sides
 
@@ -65,10 +66,15 @@ def model_names(model, obj: ObjType) -> list[str]:
 
 
 class _Binding:
-    """One entity resolved: where its position comes from and which geoms are its own."""
+    """One entity resolved: where its position comes from (``obj`` ``"call"`` for a callable,
+    ``"none"`` when no position is read), which geoms are its contacts and which joint its
+    angle; ``contact_given`` / ``angle_obj`` mark contacts and angles from their own sources."""
 
-    def __init__(self, obj: str, ident: int, geoms: list[int], joint: int | None):
-        self.obj, self.id, self.geoms, self.joint = obj, ident, geoms, joint
+    def __init__(self, obj: str, ident: int, geoms: list[int], joint: int | None,
+                 call: Callable | None = None):
+        self.obj, self.id, self.geoms, self.joint, self.call = obj, ident, geoms, joint, call
+        self.contact_given = False
+        self.angle_obj: str | None = None
 
 
 class MujocoAdapter:
@@ -81,6 +87,12 @@ class MujocoAdapter:
     with the MjData or (model, data) pair ``state`` was given. An entity absent from the map is looked up under
     its own name. ``fingers`` name the gripper's finger bodies (or geoms) for grasp quality and
     ``touched``; ``gripper`` is the spec entity those fingers belong to.
+
+    An entity whose channels live in different objects maps to ``{"pos": SOURCE, "contact":
+    SOURCE or [SOURCE, ...], "angle": SOURCE}`` (recospec/gym/mujoco_sources.py): contacts
+    from the union of the listed objects' geoms (a bare contact name is also searched among
+    geoms), the angle from its own joint; a key left out follows ``pos``, and ``pos`` left out
+    is the entity's own name.
 
     >>> adapter = MujocoAdapter({"gripper": ("site", "robot0:grip"), "block": "object0"},
     ...     fingers=("robot0:l_gripper_finger_link", "robot0:r_gripper_finger_link"))
@@ -96,24 +108,12 @@ class MujocoAdapter:
         gripper: str = "gripper",
     ):
         self.entities = dict(entities or {})
-        for entity, source in self.entities.items():
-            self._check_source(entity, source)
+        self._sources = {e: parse_sources(e, source) for e, source in self.entities.items()}
         self.fingers = tuple(fingers)
         self.gripper = gripper
         self.requirements: Requirements | None = None
         self._inners: dict[int, tuple[Any, tuple[Any, Any]]] = {}
         self._warned: set[str] = set()  # never-colliding warnings already given, once each
-
-    @staticmethod
-    def _check_source(entity: str, source: Any) -> None:
-        if isinstance(source, str) or callable(source):
-            return
-        if isinstance(source, tuple) and len(source) == 2 and source[0] in _OBJ:
-            return
-        raise UsageError(
-            f"expected entity {entity!r} to map to a name, a (kind, name) pair with kind in "
-            f"{sorted(_OBJ)} or a callable, found {source!r}"
-        )
 
     # ---- binding ------------------------------------------------------------------------
 
@@ -128,9 +128,10 @@ class MujocoAdapter:
         if touch_by_gripper:
             needs_geoms.add(self.gripper)
         wanted = dict.fromkeys((*requirements.pos, *requirements.angle, *sorted(needs_geoms)))
-        bindings: dict[str, _Binding | Callable] = {}
+        bindings: dict[str, _Binding] = {}
         for entity in wanted:
-            found = self._resolve(model, entity, problems)
+            found = self._resolve(model, entity, problems, pos=entity in requirements.pos,
+                                  angle=entity in requirements.angle, geoms=entity in needs_geoms)
             if found is not None:
                 bindings[entity] = found
         for entity in (*requirements.angle, *sorted(needs_geoms)):
@@ -149,7 +150,7 @@ class MujocoAdapter:
         """Warn (once per adapter and entity) about contact sources no geom of which can
         collide: their contacts would read False forever, and a gate on them never opens."""
         owners = [(f"entity {e!r}", bindings[e].geoms) for e in sorted(needs_geoms)
-                  if isinstance(bindings.get(e), _Binding)]
+                  if e in bindings]
         owners += [(f"finger {name!r} of {self.gripper!r}", geoms)
                    for name, geoms in zip(self.fingers, fingers)]
         can = None
@@ -162,12 +163,41 @@ class MujocoAdapter:
                 self._warned.add(owner)
                 warnings.warn(message, BindWarning, stacklevel=3)
 
-    def _resolve(self, model, entity: str, problems: list[str]) -> _Binding | Callable | None:
-        source = self.entities.get(entity, entity)
-        if callable(source):
-            return source
-        kinds = (source[0],) if isinstance(source, tuple) else _SEARCH_ORDER
-        name = source[1] if isinstance(source, tuple) else source
+    def _resolve(self, model, entity: str, problems: list[str], *, pos: bool, angle: bool,
+                 geoms: bool) -> _Binding | None:
+        """The entity's binding, each channel from its own source; only the sources of the
+        channels the reward reads are looked up (the others may name nothing in this model)."""
+        src = self._sources[entity] if entity in self._sources else parse_sources(entity, entity)
+        follows_pos = (angle and src.angle is None) or (geoms and src.contact is None)
+        base = None
+        if pos or follows_pos:
+            if callable(src.pos):
+                base = _Binding("call", -1, [], None, call=src.pos)
+            else:
+                base = self._lookup(model, entity, src.pos, _SEARCH_ORDER, "position", problems)
+                if base is None:
+                    return None
+        binding = base or _Binding("none", -1, [], None)
+        if geoms and src.contact is not None:
+            parts = [self._lookup(model, entity, c, CONTACT_SEARCH_ORDER, "contact", problems)
+                     for c in src.contact]
+            if any(p is None for p in parts):
+                return None
+            binding.geoms = sorted({g for p in parts for g in p.geoms})
+            binding.contact_given = True
+        if angle and src.angle is not None:
+            joint = self._lookup(model, entity, src.angle, _SEARCH_ORDER, "angle", problems)
+            if joint is None:
+                return None
+            binding.joint, binding.angle_obj = joint.joint, joint.obj
+        return binding
+
+    def _lookup(self, model, entity: str, source, kinds, channel: str,
+                problems: list[str]) -> _Binding | None:
+        if isinstance(source, tuple):
+            kinds, name = (source[0],), source[1]
+        else:
+            name = source
         for obj in kinds:
             ident = mujoco.mj_name2id(model, _OBJ[obj], name)
             if ident >= 0:
@@ -176,9 +206,14 @@ class MujocoAdapter:
         close = difflib.get_close_matches(name, candidates, n=3, cutoff=0.4)
         where = " or ".join(kinds)
         hint = f"; closest names in the model: {', '.join(close)}" if close else ""
+        key = {"position": "pos", "contact": "contact", "angle": "angle"}[channel]
+        split = entity in self._sources and self._sources[entity].split
+        usage = (f"fix its {key!r} source" if split else
+                 f"map it with MujocoAdapter(entities={{{entity!r}: ('body', '<name>')}})")
+        of = f" for its {channel} source" if split else ""
         problems.append(
-            f"entity {entity!r}: expected a {where} named {name!r}, found none{hint} "
-            f"(map it with MujocoAdapter(entities={{{entity!r}: ('body', '<name>')}}))"
+            f"entity {entity!r}: expected a {where} named {name!r}{of}, found none{hint} "
+            f"({usage})"
         )
         return None
 
@@ -203,17 +238,19 @@ class MujocoAdapter:
     def _check_usable(self, entity, binding, angle: bool, geoms: bool, problems) -> None:
         if binding is None:
             return
-        if not isinstance(binding, _Binding):
-            if angle or geoms:
-                problems.append(
-                    f"entity {entity!r}: expected a model object for angles and contacts, "
-                    f"found a callable (it can only give positions)"
-                )
+        if binding.obj == "call" and ((angle and binding.angle_obj is None)
+                                      or (geoms and not binding.contact_given)):
+            problems.append(
+                f"entity {entity!r}: expected a model object for angles and contacts, "
+                f"found a callable (it can only give positions; map it to "
+                f"{{'pos': <callable>, 'contact': ..., 'angle': ...}} for the others)"
+            )
             return
         if angle and binding.joint is None:
+            obj = binding.angle_obj or binding.obj
             problems.append(
                 f"entity {entity!r}: expected a hinge or slide joint for its angle, found a "
-                f"{binding.obj} with none or several (map it to ('joint', '<name>'))"
+                f"{obj} with none or several (map it to ('joint', '<name>'))"
             )
         if geoms and not binding.geoms:
             problems.append(f"entity {entity!r}: expected geoms for contacts, found none")
@@ -252,10 +289,10 @@ class MujocoAdapter:
         grouped: dict[str, list[tuple[str, int]]] = {}
         for e in req.pos:
             b = bindings[e]
-            if isinstance(b, _Binding):
-                grouped.setdefault(attr[b.obj], []).append((e, b.id))
+            if b.call is not None:
+                self._pos_calls.append((e, b.call))
             else:
-                self._pos_calls.append((e, b))
+                grouped.setdefault(attr[b.obj], []).append((e, b.id))
         for field, items in grouped.items():
             self._pos_groups[field] = ([e for e, _ in items], np.array([i for _, i in items]))
         self._angle_names = list(req.angle)
@@ -264,13 +301,13 @@ class MujocoAdapter:
         )
         table = ContactTable(model.ngeom)
         for e, b in bindings.items():
-            if isinstance(b, _Binding):
+            if b.geoms:
                 table.add_group(e, b.geoms)
         finger_names = [f"finger:{i}" for i in range(len(fingers))]
         for name, geoms in zip(finger_names, fingers):
             table.add_group(name, geoms)
         touch_geoms = sorted({g for f in fingers for g in f})
-        if not fingers and isinstance(bindings.get(self.gripper), _Binding):
+        if not fingers and self.gripper in bindings:
             touch_geoms = bindings[self.gripper].geoms
         table.add_group("gripper:touch", touch_geoms)
         self._contact_idx = [(a, b, table.add_pair(a, b)) for a, b in req.contact]
