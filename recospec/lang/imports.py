@@ -163,14 +163,17 @@ class _Finder:
         return self.cache[key]
 
     def best(self, importer: Path, names: set[str]) -> Library | None:
-        """The library declaring the most of ``names`` (at least one), first found on ties."""
-        best, score = None, 0
+        """The library declaring the most of ``names`` (at least one); on ties the one declaring
+        the fewest names in all (a library that imports another declares all of its names too,
+        so ``stdlib.reco`` beats ``planar.reco`` for a spec that uses only the stdlib), then the
+        first found."""
+        best, score = None, (0, 0)
         for text, path in self.names(importer):
             library = self.library(text, path)
             if library is None:
                 continue
-            n = len(names & set(library.declares))
-            if n > score:
+            n = (len(names & set(library.declares)), -len(library.declares))
+            if n[0] and n > score:
                 best, score = library, n
         return best
 
