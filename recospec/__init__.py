@@ -36,10 +36,15 @@ _EXPORTS = {
     "StateError": "recospec.errors",
     "BindError": "recospec.errors",
     "spec_for": "recospec.lang.specindex",
+    "state_to_json": "recospec.engine.state_json",
+    "save_state": "recospec.engine.state_json",
+    "RecoWarning": "recospec.errors",
+    "BindWarning": "recospec.errors",
 }
 
 __all__ = [
     "BindError",
+    "BindWarning",
     "CheckResult",
     "CompiledReward",
     "Descriptor",
@@ -48,6 +53,7 @@ __all__ = [
     "Reason",
     "RecoError",
     "RecoSyntaxError",
+    "RecoWarning",
     "Rejection",
     "RewardOutput",
     "SpecError",
@@ -58,7 +64,9 @@ __all__ = [
     "load",
     "load_spec",
     "read_descriptor",
+    "save_state",
     "spec_for",
+    "state_to_json",
 ]
 
 

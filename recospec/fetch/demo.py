@@ -68,11 +68,15 @@ def default_failure(task: str) -> str:
 def run_demo(task: str, failure: str | None = None, *, seed: int = 0,
              out: str | Path = "recospec-demo", steps: int = 120, policy: str = "recovery",
              frames: int = 8, size: tuple[int, int] = (320, 240),
-             base: Callable | None = None) -> DemoResult:
+             base: Callable | None = None,
+             save_trigger: str | Path | None = None) -> DemoResult:
     """Run the demo and write its files into ``out`` (created if needed).
 
     ``base`` is a base-policy factory (called with the unwrapped env, e.g. a remote base of
-    recospec/vla/) for ``policy="base"``; default the scripted base.
+    recospec/vla/) for ``policy="base"``; default the scripted base. ``save_trigger`` also
+    writes the trigger state there as docs/state.md's JSON (``recospec.save_state``), for
+    ``recospec check --trigger`` and ``recospec explain --trigger``; it is written even when no
+    failure is seen or the descriptor is rejected, since that is when one wants to look at it.
     """
     if task not in FAILURES:
         raise UsageError(f"expected a task among {sorted(FAILURES)}, found {task!r}")
@@ -109,6 +113,10 @@ def run_demo(task: str, failure: str | None = None, *, seed: int = 0,
         options = {"failure": failure}
         _, info = env.reset(seed=seed, options=options)
         trigger = env.unwrapped.task_state()
+        if save_trigger is not None:
+            from recospec.engine.state_json import save_state
+
+            result.files["trigger"] = save_state(trigger, save_trigger)
         spec, decl = task_spec(task), task_decl(task)
         descriptor = SimStateDetector(task, seed=seed).detect(
             DetectorInput(task, decl.instruction, state=trigger, info=info))

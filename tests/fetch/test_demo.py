@@ -55,3 +55,34 @@ def test_the_command_module_imports_no_simulator():
     probe = "import sys, recospec.cli.commands.demo; print(sorted({'mujoco', 'gymnasium'} & set(sys.modules)))"
     out = subprocess.run([sys.executable, "-c", probe], capture_output=True, text=True, check=True)
     assert out.stdout.strip() == "[]"
+
+
+def test_save_trigger_writes_a_trigger_file_that_check_and_explain_read(tmp_path, capsys):
+    """The round trip from the simulator: demo saves the trigger state, the state reader reads
+    it back, and the reward settled on the file equals the one settled on the live state."""
+    from recospec.cli.commands._common import load_state_file
+    from recospec.fetch.spec import task_spec
+    from recospec.reward.settle import compile_descriptor
+
+    trigger = tmp_path / "trigger.json"
+    code = main(["demo", "--task", "soda_can_disposal", "--failure", "can_held_not_released",
+                 "--steps", "2", "--frames", "1", "--out", str(tmp_path / "demo"),
+                 "--save-trigger", str(trigger)])
+    out = capsys.readouterr().out
+    assert code == 0 and str(trigger) in out
+    back = load_state_file(str(trigger))
+    live = json.loads((tmp_path / "demo" / "trace.json").read_text())
+    assert back["pos"] == live["trigger_state"]["pos"]  # every float bit for bit
+    descriptor = tmp_path / "descriptor.json"
+    descriptor.write_text(json.dumps(live["descriptor"]))
+    assert main(["check", "--trigger", str(trigger), str(descriptor)]) == 0
+    assert main(["explain", "--trigger", str(trigger), str(descriptor)]) == 0
+    assert "at trigger" in capsys.readouterr().out
+    spec = task_spec("soda_can_disposal")
+    rewards = [compile_descriptor(spec, live["descriptor"], trigger_state=s)
+               for s in (back, live["trigger_state"])]
+    assert rewards[0].bindings == rewards[1].bindings
+    moved = {**back, "pos": {e: [x + 0.01, y, z - 0.02] for e, (x, y, z) in back["pos"].items()
+                             if e != "trash_can"} | {"trash_can": back["pos"]["trash_can"]}}
+    outs = [r(back, [0.0, 0.0, 0.0, 0.0], moved) for r in rewards]
+    assert outs[0].total == outs[1].total != 0.0

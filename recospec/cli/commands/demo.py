@@ -4,7 +4,8 @@ Resets a task env into a failure (``--failure``, default the task's first), lets
 simulator-state detector write a descriptor, compiles it against the task's shipped spec, runs
 the scripted recovery (``--policy base``: the frozen base policy alone) for ``--steps`` steps
 under the compiled M4 reward, and writes ``frames.png`` (a strip of offscreen frames),
-``trace.txt`` / ``trace.json`` (the compile trace) and ``rewards.csv`` into ``--out``. Needs the
+``trace.txt`` / ``trace.json`` (the compile trace) and ``rewards.csv`` into ``--out``, and with
+``--save-trigger FILE`` the trigger state as a ``--trigger`` file for check/explain. Needs the
 simulation extra (mujoco, gymnasium-robotics) and, for frames without a display, OSMesa
 (``MUJOCO_GL=osmesa``, set by default). Exit codes: 0 written, 1 the descriptor was rejected or
 no failure was seen, 2 usage.
@@ -31,6 +32,9 @@ def register(parser: argparse.ArgumentParser) -> None:
                         help="the base policy for --policy base (default the scripted one; "
                              "implies --policy base; docs/vla.md)")
     parser.add_argument("--frames", type=int, default=8, help="frames in the strip (default 8)")
+    parser.add_argument("--save-trigger", metavar="FILE", default=None,
+                        help="also write the trigger state as JSON (docs/state.md), for "
+                             "recospec check/explain --trigger FILE")
 
 
 def run(args: argparse.Namespace) -> int:
@@ -47,7 +51,8 @@ def run(args: argparse.Namespace) -> int:
 
         base = base_factory(args.base)
     result = run_demo(args.task, args.failure, seed=args.seed, out=args.out,
-                      steps=args.steps, policy=policy, frames=args.frames, base=base)
+                      steps=args.steps, policy=policy, frames=args.frames, base=base,
+                      save_trigger=args.save_trigger)
     for name, path in result.files.items():
         print(f"wrote {name:10s} {path}")
     if not result.accepted:
