@@ -111,7 +111,7 @@ def test_broken_block_fails_as_the_text_says(block: Block):
 # Rules that the grammar always inlines (``?rule`` whose every alternative is a single child
 # or carries an alias), so no syntax tree ever holds a node of that name.
 _INLINED = {"item", "task_item", "failure_item", "entity_item", "rubric_item", "bind_item", "reg_item", "expr",
-            "not_expr", "unary", "postfix", "atom"}
+            "not_expr", "unary", "postfix", "atom", "start_item"}
 
 
 def _grammar_rule_names() -> set[str]:

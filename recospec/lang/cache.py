@@ -38,7 +38,7 @@ from recospec.lang.shipped import grammar_path
 
 _PACKAGE = Path(__file__).resolve().parent
 # the modules whose code decides what a spec lowers and checks to
-_FRONT_END = ("ir.py", "lower.py", "lower_expr.py", "parser.py", "diagnostics.py", "typesys.py",
+_FRONT_END = ("ir.py", "lower.py", "lower_expr.py", "lower_start.py", "parser.py", "diagnostics.py", "typesys.py",
               "labels.py", "shipped.py", "loader.py", "cache.py")
 
 MAX_ENTRY_BYTES = 16 * 1024 * 1024

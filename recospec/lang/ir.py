@@ -253,6 +253,21 @@ class Completion(Node):
     pays: float = 0.0  # what M4 pays the step the stage completes
 
 
+class StartDecl(Node):
+    """How a simulator scene is reset into a failure (docs/language.md, "Start states").
+
+    Data only: the Fetch backend compiles it into an initializer (``fetch/start_states.py``),
+    and ``hook`` names an installed entry point, never a module to import from the text.
+    """
+
+    entity: Ident | None = None  # an entity or a class (one instance drawn per reset)
+    where: Literal["on", "in", "beside", "held"] | None = None
+    place: Ident | None = None  # the surface (on) or receptacle (in, beside)
+    pose: Literal["upright", "lying"] | None = None
+    progress: float | None = None  # each other object already in its goal with this chance
+    hook: str | None = None
+
+
 class FailureDecl(Node):
     name: str
     aliases: tuple[str, ...] = ()
@@ -262,6 +277,7 @@ class FailureDecl(Node):
     roles: tuple[RoleDecl, ...] = ()
     mask: Mask | None = None
     binds: tuple[BindDecl, ...] = ()
+    start: StartDecl | None = None
 
     def role(self, name: str) -> RoleDecl | None:
         return next((r for r in self.roles if r.name == name), None)

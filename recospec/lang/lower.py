@@ -16,6 +16,7 @@ from recospec.errors import RecoSyntaxError
 from recospec.lang import ir
 from recospec.lang.diagnostics import Diagnostic, SourceSpan
 from recospec.lang.lower_expr import ExprLowerer, decode_string
+from recospec.lang.lower_start import lower_start
 from recospec.lang.parser import parse_text
 
 
@@ -53,6 +54,7 @@ _SINGLETON_TASK_FIELDS = {
 }
 
 _SINGLETON_FAILURE_FIELDS = {
+    "start_block": "start",
     "description": "description",
     "stages_list": "stages",
     "mask_decl": "mask",
@@ -185,6 +187,7 @@ class _Lowerer(ExprLowerer):
             "success_decl": "success",
             "rubric_decl": "rubric",
             "stages_list": "stages",
+            "start_block": "start",
         }.get(data, data)
 
     def task_singleton(self, item: Tree) -> Any:
@@ -323,6 +326,8 @@ class _Lowerer(ExprLowerer):
                     fields[field] = decode_string(item.children[0])
                 elif data == "stages_list":
                     fields[field] = tuple(self.ident(t) for t in self.tokens(item))
+                elif data == "start_block":
+                    fields[field] = lower_start(self, item, f"the start of failure '{name}'")
                 else:
                     fields[field] = self.mask_decl(item)
             elif data == "aliases":

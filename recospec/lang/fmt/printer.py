@@ -322,7 +322,27 @@ class _Printer(Layout):
         if f.mask is not None:
             body.append((0, f.mask, partial(self.mask_decl, f.mask)))
         body += [(0, b, partial(self.bind_decl, b)) for b in f.binds]
+        if f.start is not None:
+            body.append((1, f.start, partial(self.start_block, f.start)))
         self.block(indent, f"failure {f.name}", f, body, blank=blank, empty=" {}")
+
+    def start_block(self, s: ir.StartDecl, indent: int, blank: bool) -> None:
+        """One line per field, in a fixed order: entity, placement, pose, progress, hook."""
+        lines: list[tuple[str, str]] = []
+        if s.entity is not None:
+            lines.append(("entity", f"entity {s.entity.name}"))
+        if s.where is not None:
+            place = f" {s.place.name}" if s.place is not None else ""
+            lines.append((s.where, f"{s.where}{place}"))
+        if s.pose is not None:
+            lines.append(("pose", f"pose {s.pose}"))
+        if s.progress is not None:
+            lines.append(("progress", f"progress {number(s.progress)}"))
+        if s.hook is not None:
+            lines.append(("hook", f"hook {string(s.hook)}"))
+        body: list[Entry] = [(0, None, partial(self.line_entry, text, self.keyword_line(s, word)))
+                             for word, text in lines]
+        self.block(indent, "start", s, body, blank=blank, empty=" {}")
 
     def role_decl(self, r: ir.RoleDecl, indent: int, blank: bool) -> None:
         head = f"role {r.name}: {_kinds(r.kinds)}"

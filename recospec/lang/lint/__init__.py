@@ -27,6 +27,7 @@ from recospec.lang.lint import (
     recursion,
     reserved,
     stages,
+    start,
     task_binds,
     tasks,
     types,
@@ -52,6 +53,7 @@ RULES = (
     task_binds,
     tasks,
     entities,
+    start,
     unused,
 )
 
