@@ -26,7 +26,7 @@ from recospec.errors import UsageError
 from recospec.fetch.assets import fetch_scene_file
 from recospec.fetch.collisions import filter_robot_collisions
 from recospec.fetch.entities import ENTITY_MAPS
-from recospec.fetch.failures import FAILURES, failure_plan
+from recospec.fetch.failures import FAILURES, UnknownFailureError, failure_plan
 from recospec.fetch.observation import obs_layout
 from recospec.fetch.placement import PlacementError
 from recospec.fetch.plan import SETTLE_STEPS, SettleError, execute
@@ -35,8 +35,11 @@ from recospec.fetch.reset_cache import RESET_CACHE, ResetCache, model_fingerprin
 from recospec.fetch.scenes import SCENES
 from recospec.fetch.sim import N_SUBSTEPS, FetchDriver, reset_to_home
 from recospec.fetch.spec import task_metrics
+from recospec.fetch.start_states import no_start_state, spec_initializers
 from recospec.fetch.state import full_requirements, task_adapter
 from recospec.fetch.tasks import TASKS
+from recospec.lang import ir
+from recospec.reward.metrics import TaskMetrics
 
 RESET_ATTEMPTS = 4
 _STATE = mujoco.mjtState.mjSTATE_INTEGRATION
@@ -51,7 +54,8 @@ class FetchTaskEnv(MujocoEnv):
     def __init__(self, render_mode: str | None = None, width: int = 480, height: int = 480,
                  camera_name: str | None = None, default_camera_config: dict | None = None,
                  settle_steps: int = SETTLE_STEPS, collision_filter: bool = True,
-                 reset_cache: ResetCache | None = RESET_CACHE):
+                 reset_cache: ResetCache | None = RESET_CACHE,
+                 reco_spec: ir.Spec | None = None):
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
             raise UsageError(
                 f"expected render_mode None or one of {self.metadata['render_modes']}, "
@@ -63,6 +67,9 @@ class FetchTaskEnv(MujocoEnv):
             raise UsageError(f"expected reset_cache a ResetCache or None, found "
                              f"{type(reset_cache).__name__}")
         self.task = TASKS[self.task_name]
+        # a user's spec (--spec): its start blocks, its failures, its success and rubric
+        self.reco_spec = reco_spec
+        self._starts = spec_initializers(self.task, reco_spec) if reco_spec is not None else {}
         self.settle_steps = int(settle_steps)
         self.collision_filter = bool(collision_filter)
         self.reset_cache = reset_cache
@@ -75,7 +82,8 @@ class FetchTaskEnv(MujocoEnv):
         self.driver = FetchDriver(self.model, self.data)
         self.entity_map = ENTITY_MAPS[self.task_name]
         self._adapter = None
-        self.metrics = task_metrics(self.task_name)
+        self.metrics = (task_metrics(self.task_name) if reco_spec is None
+                        else TaskMetrics(reco_spec, self.task_name))
         self._metrics_adapter = None
         self._object_qpos = [self.model.joint(f"{n}:joint").qposadr[0] for n in self.task.objects]
         self._object_dof = [self.model.joint(f"{n}:joint").dofadr[0] for n in self.task.objects]
@@ -113,9 +121,10 @@ class FetchTaskEnv(MujocoEnv):
         if options:
             raise UsageError(f"expected reset options among ['failure'], found {sorted(options)}")
         key = None
-        known = failure is None or (isinstance(failure, str) and failure in FAILURES[self.task_name])
-        if seed is not None and self.reset_cache is not None and known:  # else: as ever, raise
-            key = (self.task_name, failure, int(seed), self.settle_steps, self._fingerprint)
+        start = self._start_of(failure)
+        if seed is not None and self.reset_cache is not None and start is not None:
+            key = (self.task_name, failure, int(seed), self.settle_steps, self._fingerprint,
+                   start[1])
             saved = self.reset_cache.get(key)
             if saved is not None:
                 self.reset_info = restore(saved, self.model, self.data, self.np_random)
@@ -129,6 +138,9 @@ class FetchTaskEnv(MujocoEnv):
             try:
                 if failure is None:
                     plan = self.task.nominal(self.task, self.np_random)
+                elif isinstance(failure, str) and failure in self._starts:  # the spec's wins
+                    plan = self._starts[failure][0](self.task, self.np_random)
+                    plan.info = {"failure": failure, **plan.info}
                 else:
                     plan = failure_plan(self.task, failure, self.np_random)
                 snapshot = execute(self.driver, plan, self.task.objects, self.settle_steps)
@@ -178,7 +190,33 @@ class FetchTaskEnv(MujocoEnv):
         state = self._metrics_adapter.state(self)
         return {"success": self.metrics.success(state), "qscore": self.metrics.qscore(state)}
 
+    @property
+    def failure_names(self) -> list[str]:
+        """Every failure this env can reset into: the built-in ones and the spec's start blocks."""
+        return sorted(set(FAILURES[self.task_name]) | set(self._starts))
+
     # -- internals ---------------------------------------------------------------------------
+    def _start_of(self, failure) -> tuple[str, str] | None:
+        """(source, digest) of how ``failure`` is reset into, or None for a name we raise on
+        in the reset itself (not a string, or no failure of the task)."""
+        if failure is None:
+            return ("nominal", "")
+        if not isinstance(failure, str):
+            return None
+        if failure in self._starts:
+            return ("spec", self._starts[failure][1])
+        if failure in FAILURES[self.task_name]:
+            return ("builtin", "")
+        spec = self.reco_spec
+        decl = spec.tasks[self.task_name] if spec is not None else None
+        if decl is not None and decl.failure(failure) is not None:
+            raise no_start_state(self.task_name, failure, spec.root)
+        if decl is not None:
+            raise UnknownFailureError(
+                f"expected one of the failures of {self.task_name} "
+                f"({', '.join(self.failure_names)}), found {failure!r}")
+        return None
+
     def _restore_home(self) -> None:
         mujoco.mj_resetData(self.model, self.data)
         mujoco.mj_setState(self.model, self.data, self._home, _STATE)
