@@ -59,8 +59,10 @@ class TaskBaseline:
 
 def run_task(task: str, trials: int = 20, seed: int = 0,
              rates: Mapping[str, float] | None = None,
-             base: Callable | None = None) -> TaskBaseline:
+             base: Callable | None = None, spec=None) -> TaskBaseline:
     """``trials`` nominal-start episodes of ``task``'s base policy with failure injection.
+
+    ``spec``: a user's spec of the task (``--spec``), whose success and rubric score the runs.
 
     ``base``: a base-policy factory called with the unwrapped env instead of the scripted base
     (e.g. a remote base, recospec/vla/; its failures are its own, ``rates`` does not apply).
@@ -69,9 +71,9 @@ def run_task(task: str, trials: int = 20, seed: int = 0,
 
     from recospec.fetch.base_policy import ScriptedBasePolicy
     from recospec.fetch.detector import SimStateDetector
-    from recospec.fetch.registration import ENV_IDS
+    from recospec.fetch.registration import ENV_IDS, spec_kwargs
 
-    env = gym.make(ENV_IDS[task])
+    env = gym.make(ENV_IDS[task], **spec_kwargs(spec))
     policy = base(env.unwrapped) if base is not None else ScriptedBasePolicy(task, rates=rates)
     judge = SimStateDetector(task, scope="all")
     out = TaskBaseline(task, injection_known=hasattr(policy, "occurred"))
@@ -103,9 +105,13 @@ def run_task(task: str, trials: int = 20, seed: int = 0,
 
 
 def run_baseline(tasks: Iterable[str] = TASK_ORDER, trials: int = 20, seed: int = 0,
-                 inject: bool = True, base: Callable | None = None) -> list[TaskBaseline]:
-    """:func:`run_task` for each task; ``inject=False`` turns failure injection off."""
-    return [run_task(t, trials, seed, rates=None if inject else {}, base=base) for t in tasks]
+                 inject: bool = True, base: Callable | None = None,
+                 specs: Mapping[str, object] | None = None) -> list[TaskBaseline]:
+    """:func:`run_task` for each task; ``inject=False`` turns failure injection off; ``specs``
+    maps a task to the user's spec of it."""
+    specs = specs or {}
+    return [run_task(t, trials, seed, rates=None if inject else {}, base=base,
+                     spec=specs.get(t)) for t in tasks]
 
 
 def markdown(results: list[TaskBaseline]) -> str:

@@ -58,28 +58,39 @@ def _plain(x: Any) -> Any:
     return x
 
 
-def default_failure(task: str) -> str:
-    """The task's first failure in spec order."""
+def default_failure(task: str, spec=None) -> str:
+    """The task's first failure in spec order (the shipped spec's, or ``spec``'s)."""
     from recospec.fetch.spec import task_decl
 
-    return task_decl(task).failures[0].name
+    decl = task_decl(task) if spec is None else spec.tasks[task]
+    return decl.failures[0].name
 
 
 def run_demo(task: str, failure: str | None = None, *, seed: int = 0,
              out: str | Path = "recospec-demo", steps: int = 120, policy: str = "recovery",
              frames: int = 8, size: tuple[int, int] = (320, 240),
-             base: Callable | None = None) -> DemoResult:
+             base: Callable | None = None, spec=None) -> DemoResult:
     """Run the demo and write its files into ``out`` (created if needed).
 
     ``base`` is a base-policy factory (called with the unwrapped env, e.g. a remote base of
-    recospec/vla/) for ``policy="base"``; default the scripted base.
+    recospec/vla/) for ``policy="base"``; default the scripted base. ``spec`` is a user's spec
+    of the task (``--spec``): its failures, start blocks included, and its reward. The
+    simulator-state detector knows only the shipped failures, so a failure of the spec alone
+    is described by its canonical descriptor (the one ``recospec train`` compiles).
     """
     if task not in FAILURES:
         raise UsageError(f"expected a task among {sorted(FAILURES)}, found {task!r}")
-    failure = failure or default_failure(task)
-    if failure not in FAILURES[task]:
-        raise UsageError(f"expected a failure of {task} ({', '.join(FAILURES[task])}), "
+    from recospec.fetch.spec import task_spec
+
+    spec = spec if spec is not None else task_spec(task)
+    declared = [f.name for f in spec.tasks[task].failures]
+    failure = failure or default_failure(task, spec)
+    if failure not in declared:
+        raise UsageError(f"expected a failure of {task} ({', '.join(declared)}), "
                          f"found {failure!r}")
+    from recospec.fetch.start_states import scripted_failure
+
+    scripted = scripted_failure(spec, task, failure)  # NoStartStateError when it has none
     if policy not in POLICIES:
         raise UsageError(f"expected a policy in {POLICIES}, found {policy!r}")
     if steps < 1 or frames < 1:
@@ -88,12 +99,12 @@ def run_demo(task: str, failure: str | None = None, *, seed: int = 0,
 
     import recospec.fetch  # noqa: F401  (registers the ids)
     from recospec.compiler.algorithm import check
+    from recospec.compiler.canonical import canonical_descriptor
     from recospec.compiler.trace import accepted_lines, rejected_lines, trigger_lines
     from recospec.fetch.base_policy import ScriptedBasePolicy
     from recospec.fetch.detector import SimStateDetector
     from recospec.fetch.recovery import ScriptedRecovery
-    from recospec.fetch.registration import ENV_IDS
-    from recospec.fetch.spec import task_decl, task_spec
+    from recospec.fetch.registration import ENV_IDS, spec_kwargs
     from recospec.fetch.state import task_adapter
     from recospec.gym.reward_wrapper import RecoRewardWrapper
     from recospec.ports import DetectorInput
@@ -104,18 +115,24 @@ def run_demo(task: str, failure: str | None = None, *, seed: int = 0,
     result = DemoResult(out=out)
     opened: list = []
     env = gym.make(ENV_IDS[task], render_mode="rgb_array", width=size[0], height=size[1],
-                   max_episode_steps=steps)
+                   max_episode_steps=steps, **spec_kwargs(spec))
     try:
         options = {"failure": failure}
         _, info = env.reset(seed=seed, options=options)
         trigger = env.unwrapped.task_state()
-        spec, decl = task_spec(task), task_decl(task)
-        descriptor = SimStateDetector(task, seed=seed).detect(
-            DetectorInput(task, decl.instruction, state=trigger, info=info))
+        decl = spec.tasks[task]
+        if scripted == failure:
+            descriptor = SimStateDetector(task, seed=seed).detect(
+                DetectorInput(task, decl.instruction, state=trigger, info=info))
+            source = "the simulator-state detector"
+        else:
+            descriptor = canonical_descriptor(spec, task, failure)
+            source = "the failure's canonical descriptor (the detector knows the shipped ones)"
         trace: dict[str, Any] = {"task": task, "failure_reset": failure, "seed": seed,
-                                 "policy": policy, "descriptor": descriptor}
-        lines = [f"reset       {task}, failure {failure}, seed {seed}",
-                 f"descriptor  {json.dumps(descriptor)}"]
+                                 "policy": policy, "descriptor": descriptor,
+                                 "descriptor_source": source, "spec": str(spec.root)}
+        lines = [f"reset       {task}, failure {failure}, seed {seed} (spec {spec.root})",
+                 f"descriptor  {json.dumps(descriptor)}", f"            from {source}"]
         if descriptor is None:
             lines.append("detector    no failure seen")
             _write_trace(result, out, lines, trace)
@@ -135,7 +152,7 @@ def run_demo(task: str, failure: str | None = None, *, seed: int = 0,
         _write_trace(result, out, lines, trace)
 
         if policy == "recovery":
-            actor = ScriptedRecovery(task, checked.plan.failure, reward.bindings[0])
+            actor = ScriptedRecovery(task, scripted, reward.bindings[0])
         else:
             actor = base(env.unwrapped) if base is not None else ScriptedBasePolicy(task, rates={})
             opened.append(actor)

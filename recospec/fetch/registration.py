@@ -40,3 +40,13 @@ def register_envs() -> list[str]:
             register(id=env_id, entry_point=_ENTRY_POINTS[task],
                      max_episode_steps=MAX_EPISODE_STEPS[task])
     return list(ENV_IDS.values())
+
+
+def spec_kwargs(spec) -> dict:
+    """The ``gym.make`` keyword that hands a user's spec to the env (its start blocks, success
+    and rubric); nothing for no spec or a shipped one, so a shipped task's env is unchanged."""
+    from recospec.lang.shipped import is_shipped
+
+    if spec is None or is_shipped(spec.root):
+        return {}
+    return {"reco_spec": spec}

@@ -23,6 +23,7 @@ from recospec.errors import UsageError
 from recospec.fetch import layout as L
 from recospec.fetch.failures import (
     CAN_HOLD_DROP,
+    FAILURES,
     LYING_CAN_YAW,
     Initializer,
     _above_ground,
@@ -61,7 +62,7 @@ def no_start_state(task: str, failure: str, source: str | None) -> NoStartStateE
     where = f" (declared in {source})" if source else ""
     return NoStartStateError(
         f"expected a start state for failure {failure!r} of task {task}{where}, found none: it "
-        "has no start block and no built-in initializer; add one to the failure, e.g. "
+        "has no start block, no hook and no built-in initializer; add one to the failure, e.g. "
         "'start { entity can  on floor }' (docs/language.md, \"Start states\"), or "
         f"'start {{ hook \"NAME\" }}' with NAME an installed entry point of group "
         f"{ENTRY_POINT_GROUP}"
@@ -211,6 +212,30 @@ def _hooked(fn: Callable, start: ir.StartDecl) -> Initializer:
         return plan
 
     return initializer
+
+
+def check_start_states(spec: ir.Spec, task: str, failures) -> None:
+    """Every failure in ``failures`` can be reset into (a built-in initializer or a start
+    block), or :class:`NoStartStateError` for the first that cannot: before any training."""
+    if task not in FAILURES:
+        return  # not a Fetch task: its env (not ours) decides what it can reset into
+    decl = spec.tasks.get(task)
+    for name in failures:
+        found = decl.failure(name) if decl is not None else None
+        if name not in FAILURES.get(task, {}) and (found is None or found.start is None):
+            raise no_start_state(task, name, spec.root)
+
+
+def scripted_failure(spec: ir.Spec, task: str, failure: str) -> str:
+    """The failure whose scripted recovery and hacks stand for ``failure``: itself when it is
+    built in, else the stand-in its start block fits; a UsageError when there is none."""
+    if failure in FAILURES.get(task, {}):
+        return failure
+    decl = spec.tasks[task].failure(failure) if task in spec.tasks else None
+    stand_in = recovery_stand_in(task, decl.start if decl is not None else None)
+    if stand_in is None:
+        raise no_start_state(task, failure, spec.root)
+    return stand_in
 
 
 def recovery_stand_in(task: str, start: ir.StartDecl | None) -> str | None:

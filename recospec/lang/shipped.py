@@ -34,3 +34,11 @@ def shipped_specs_dir() -> Path:
     except (ModuleNotFoundError, FileNotFoundError, NotADirectoryError):
         pass
     return _REPO / "specs"
+
+
+def is_shipped(path: str | Path) -> bool:
+    """Whether ``path`` is one of the specs that ship with recospec (not a user's copy)."""
+    try:
+        return Path(path).resolve().parent == shipped_specs_dir().resolve()
+    except OSError:
+        return False

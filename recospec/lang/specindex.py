@@ -19,6 +19,10 @@ from recospec.lang.loader import LoadResult, load
 from recospec.lang.shipped import shipped_specs_dir
 from recospec.lang.sources import MAX_SOURCE_BYTES
 
+#: The help of every simulator command's ``--spec`` (cli/commands/_specs.py, vlm/options.py).
+SPEC_HELP = ("a .reco spec that defines the task (repeatable; before the shipped specs): its "
+             "failures, their start blocks and its reward reach the Fetch env")
+
 _TASK_DECL = re.compile(r"(?m)^\s*task\s+([A-Za-z_][A-Za-z0-9_]*)\s*\{")
 
 
@@ -87,6 +91,28 @@ def spec_for(task: str | None, specs: Sequence[str | Path] = (),
     """Convenience for Python callers: the loaded, checked spec that defines ``task``."""
     _, result = SpecIndex(specs, search_path).for_task(task)
     return result.spec if result is not None and result.ok else None
+
+
+@dataclass(frozen=True)
+class TaskSource:
+    """Which file defines a task, and the shipped spec of the same task it hides, if any."""
+
+    path: Path
+    shadows: Path | None = None
+
+
+def task_source(task: str, specs: Sequence[str | Path] = ()) -> TaskSource | None:
+    """Where ``task`` comes from given ``--spec`` files (what the commands report)."""
+    index = SpecIndex(list(specs))
+    path, _ = index.for_task(task)
+    if path is None:
+        return None
+    from recospec.lang.shipped import is_shipped
+
+    shipped = shipped_specs_dir() / f"{task}.reco"
+    hidden = shipped.is_file() and not is_shipped(path) and task in _TASK_DECL.findall(
+        shipped.read_text(encoding="utf-8"))
+    return TaskSource(path, shipped if hidden else None)
 
 
 def load_task_spec(task: str, specs: Sequence[str | Path] = ()) -> ir.Spec:

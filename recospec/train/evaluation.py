@@ -175,7 +175,7 @@ def run_job(job: EvalJob, *, env_fn: Callable | None = None) -> list[TrialResult
                                          confusion=job.confusion, seed=job.seed0 + (job.seed or 0))
     wants_frames = bool(getattr(detector, "needs_frames", False))
     env = env_fn() if env_fn is not None else make_task_env(
-        job.task, job.horizon, render_mode="rgb_array" if wants_frames else None)
+        job.task, job.horizon, render_mode="rgb_array" if wants_frames else None, spec=spec)
     base = base_factory(job.base or DEFAULT_BASE)(env.unwrapped)
     dispatcher, learner = None, "none"
     if job.method != "M1":

@@ -38,6 +38,7 @@ def record_failure(task: str, failure: str, out: Path, *, seeds: Iterable[int],
     """Roll out every behaviour from ``failure`` on each scene seed; write and list the traces."""
     from recospec.fetch.behaviours import hacks_for, make_behaviour
     from recospec.fetch.recovery import ScriptedRecovery
+    from recospec.fetch.start_states import scripted_failure
     from recospec.ports import resolve_factory
     from recospec.train.residual import ResidualScales
     from recospec.train.trainer import DEFAULT_BASE, make_task_env
@@ -46,9 +47,10 @@ def record_failure(task: str, failure: str, out: Path, *, seeds: Iterable[int],
     descriptor = canonical_descriptor(spec, task, failure)
     rewards = {v: compile_descriptor(spec, descriptor, variant=v) for v in VARIANTS}
     keys = _keys(r.requirements for r in rewards.values())
-    names = list(behaviours or ("base", "recovery", *hacks_for(failure)))
+    scripted = scripted_failure(spec, task, failure)  # a spec-only failure: the stand-in's
+    names = list(behaviours or ("base", "recovery", *hacks_for(scripted)))
     horizon = int(horizon or DEFAULT_HORIZON)
-    env = make_task_env(task, horizon + 1)
+    env = make_task_env(task, horizon + 1, spec=spec)
     out.mkdir(parents=True, exist_ok=True)
     written: list[Path] = []
     try:
@@ -68,10 +70,10 @@ def record_failure(task: str, failure: str, out: Path, *, seeds: Iterable[int],
                 obs, info = env.reset(seed=seed, options={"failure": failure})
                 base.reset(seed=seed, info=info)
                 if name == "recovery":
-                    actor = ScriptedRecovery(task, failure, roles)
+                    actor = ScriptedRecovery(task, scripted, roles)
                     actor.reset(seed=seed, info=info)
                 elif name != "base":
-                    actor = make_behaviour(name, task, failure, roles, top)
+                    actor = make_behaviour(name, task, scripted, roles, top)
                     if hasattr(actor, "recovery"):
                         actor.recovery.reset(seed=seed, info=info)
                 state = env.unwrapped.task_state()

@@ -66,15 +66,18 @@ def base_factory(base: str) -> Callable:
     return partial(make_base, base)
 
 
-def make_task_env(task: str, episode_steps: int, render_mode: str | None = None):
+def make_task_env(task: str, episode_steps: int, render_mode: str | None = None, spec=None):
+    """The Fetch env of ``task``; ``spec`` (a user's, from ``--spec``) reaches it, so its
+    failures' start blocks can be reset into (recospec/fetch/start_states.py)."""
     import gymnasium as gym
 
-    from recospec.fetch.registration import ENV_IDS, register_envs
+    from recospec.fetch.registration import ENV_IDS, register_envs, spec_kwargs
 
     register_envs()
     if task not in ENV_IDS:
         raise UsageError(f"expected a task with a Fetch env ({', '.join(ENV_IDS)}), found {task!r}")
-    return gym.make(ENV_IDS[task], max_episode_steps=episode_steps, render_mode=render_mode)
+    return gym.make(ENV_IDS[task], max_episode_steps=episode_steps, render_mode=render_mode,
+                    **spec_kwargs(spec))
 
 
 def env_factory(config: TrainConfig, spec, rank: int, base: str = DEFAULT_BASE,
@@ -89,7 +92,8 @@ def env_factory(config: TrainConfig, spec, rank: int, base: str = DEFAULT_BASE,
         from recospec.train.env import ResidualRecoveryEnv
         from recospec.train.residual import ResidualScales
 
-        inner = env_fn() if env_fn is not None else make_task_env(config.task, config.episode_steps)
+        inner = env_fn() if env_fn is not None else make_task_env(
+            config.task, config.episode_steps, spec=spec)
         policy = base_factory(base)(inner.unwrapped)
         reward = compile_reward(spec, config.task, config.failure, config.variant,
                                 gamma=float(config.hyperparameters()["gamma"]))

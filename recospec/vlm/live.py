@@ -40,11 +40,15 @@ def task_for(name: str) -> str:
 
 
 def make_env(name: str, *, frames: int = DEFAULT_FRAMES, interval: int = DEFAULT_INTERVAL,
-             width: int = 480, height: int = 480):
-    """The env, rendering offscreen when frames are wanted, long enough to hold for them."""
+             width: int = 480, height: int = 480, spec=None):
+    """The env, rendering offscreen when frames are wanted, long enough to hold for them;
+    ``spec`` (a user's, ``--spec``) gives it the spec's failures and their start blocks."""
     import gymnasium as gym
 
-    kwargs: dict[str, Any] = {"max_episode_steps": max(1, (frames - 1) * interval + 1)}
+    from recospec.fetch.registration import spec_kwargs
+
+    kwargs: dict[str, Any] = {"max_episode_steps": max(1, (frames - 1) * interval + 1),
+                              **spec_kwargs(spec)}
     if frames > 0:
         kwargs.update(render_mode="rgb_array", width=width, height=height)
     return gym.make(env_id(name), **kwargs)

@@ -27,8 +27,9 @@ def add_detector_options(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--detector", default="vlm", metavar="vlm|sim|MODULE:CALLABLE",
                         help="vlm: a chat-completions VLM (default); sim: the simulator-state "
                         "detector; or a factory make(spec=, task=, env=, confusion=, seed=)")
-    parser.add_argument("--spec", action="append", default=[], metavar="FILE",
-                        help="a .reco spec defining the task (default: the shipped specs)")
+    from recospec.lang.specindex import SPEC_HELP
+
+    parser.add_argument("--spec", action="append", default=[], metavar="FILE", help=SPEC_HELP)
     vlm = parser.add_argument_group("VLM detector (--detector vlm)")
     vlm.add_argument("--base-url", default=None, metavar="URL",
                      help="OpenAI-compatible server, e.g. http://127.0.0.1:8000/v1 (default: "

@@ -15,6 +15,7 @@ from pathlib import Path
 
 TASKS = ("sorting_vegetables", "soda_can_disposal", "toolbox_organization")
 
+from recospec.cli.commands._specs import add_spec_option, task_spec
 from recospec.errors import UsageError
 
 
@@ -29,6 +30,7 @@ def register(parser: argparse.ArgumentParser) -> None:
                         help="turn failure injection off (the controller's own reliability)")
     parser.add_argument("--base", default=None, metavar="MODULE:CALLABLE|openpi://HOST:PORT|FILE",
                         help="another base policy (its failures are its own; docs/vla.md)")
+    add_spec_option(parser)
 
 
 def run(args: argparse.Namespace) -> int:
@@ -45,8 +47,10 @@ def run(args: argparse.Namespace) -> int:
         from recospec.train.trainer import base_factory
 
         base = base_factory(args.base)
-    results = run_baseline(args.task or TASKS, trials=args.trials, seed=args.seed,
-                           inject=not args.no_injection, base=base)
+    tasks = args.task or TASKS
+    specs = {t: task_spec(t, args.spec) for t in tasks} if args.spec else None
+    results = run_baseline(tasks, trials=args.trials, seed=args.seed,
+                           inject=not args.no_injection, base=base, specs=specs)
     table = markdown(results)
     if args.out:
         Path(args.out).write_text(table, encoding="utf-8")

@@ -14,6 +14,8 @@ from __future__ import annotations
 
 import argparse
 
+from recospec.cli.commands._specs import add_spec_option, task_spec
+
 TASKS = ("sorting_vegetables", "soda_can_disposal", "toolbox_organization")
 
 
@@ -31,6 +33,7 @@ def register(parser: argparse.ArgumentParser) -> None:
                         help="the base policy for --policy base (default the scripted one; "
                              "implies --policy base; docs/vla.md)")
     parser.add_argument("--frames", type=int, default=8, help="frames in the strip (default 8)")
+    add_spec_option(parser)
 
 
 def run(args: argparse.Namespace) -> int:
@@ -46,8 +49,9 @@ def run(args: argparse.Namespace) -> int:
         from recospec.train.trainer import base_factory
 
         base = base_factory(args.base)
+    spec = task_spec(args.task, args.spec) if args.spec else None
     result = run_demo(args.task, args.failure, seed=args.seed, out=args.out,
-                      steps=args.steps, policy=policy, frames=args.frames, base=base)
+                      steps=args.steps, policy=policy, frames=args.frames, base=base, spec=spec)
     for name, path in result.files.items():
         print(f"wrote {name:10s} {path}")
     if not result.accepted:

@@ -53,10 +53,12 @@ def _observation(args):
         return args.task, DetectorInput(task=args.task, instruction="", frames=frames), None
     if not args.failure:
         raise UsageError("expected --failure NAME with --env, found none")
-    from recospec.vlm.live import make_env, observe_failure
+    from recospec.vlm.live import make_env, observe_failure, task_for
+    from recospec.vlm.options import load_spec_for
 
+    spec = load_spec_for(task_for(args.env), args.spec) if args.spec else None
     env = make_env(args.env, frames=count, interval=args.interval, width=args.width,
-                   height=args.height)
+                   height=args.height, spec=spec)
     try:
         obs = observe_failure(env, args.failure, args.seed, frames=count, interval=args.interval)
     except BaseException:
@@ -68,13 +70,14 @@ def _observation(args):
 def run(args: argparse.Namespace) -> int:
     from dataclasses import replace
 
+    from recospec.cli.commands._specs import task_spec
     from recospec.reward.settle import check
-    from recospec.vlm.options import build_detector, detector_target, load_spec_for
+    from recospec.vlm.options import build_detector, detector_target
 
     detector_target(args.detector)  # fail fast if it is not installed
     task, obs, env = _observation(args)
     try:
-        spec = load_spec_for(task, args.spec)
+        spec = task_spec(task, args.spec)
         if task not in spec.tasks:
             from recospec.errors import UsageError
 

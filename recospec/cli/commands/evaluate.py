@@ -12,6 +12,7 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
+from recospec.cli.commands._specs import add_spec_option
 from recospec.errors import UsageError
 
 
@@ -39,7 +40,7 @@ def register(parser: argparse.ArgumentParser) -> None:
                         help="the simulator detector's confusion model")
     parser.add_argument("--workers", type=int, default=2)
     parser.add_argument("--seed0", type=int, default=10_000, help="env seed of the first trial")
-    parser.add_argument("--spec", action="append", default=[], metavar="FILE")
+    add_spec_option(parser)
     parser.add_argument("--base", default=None, metavar="MODULE:CALLABLE|openpi://HOST:PORT|FILE",
                         help="the base policy the entries were trained behind (docs/vla.md)")
     parser.add_argument("--detector", default=None, metavar="MODULE:CALLABLE")
@@ -69,15 +70,18 @@ def run(args: argparse.Namespace) -> int:
 
 
 def _run(args: argparse.Namespace) -> int:
-    from recospec.lang.specindex import load_task_spec
+    from recospec.cli.commands._specs import task_spec
     from recospec.train import evaluation, report
     from recospec.train.library import PolicyLibrary
     from recospec.train.trainer import DEFAULT_BASE, base_factory, check_failures
 
     base_factory(args.base or DEFAULT_BASE)  # a bad --base fails before anything runs
-    spec = load_task_spec(args.task, args.spec)
+    spec = task_spec(args.task, args.spec)
     decl = spec.tasks[args.task]
     check_failures(spec, args.task, args.failure)
+    from recospec.fetch.start_states import check_start_states
+
+    check_start_states(spec, args.task, args.failure)
     threshold = args.threshold if args.threshold is not None else float(decl.min_confidence or 0.5)
     jobs = []
     for method in args.method:

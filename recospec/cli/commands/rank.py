@@ -16,6 +16,7 @@ import argparse
 import json
 from pathlib import Path
 
+from recospec.cli.commands._specs import add_spec_option
 from recospec.errors import UsageError
 
 VARIANTS = ["M2", "M3", "M4", "potential"]
@@ -27,8 +28,7 @@ def register(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--descriptor", "-d", metavar="FILE", help="the descriptor to compile")
     parser.add_argument("--task", help="with --failure: rank the failure's canonical descriptor")
     parser.add_argument("--failure")
-    parser.add_argument("--spec", action="append", default=[], metavar="FILE",
-                        help="a .reco spec to look the task up in (repeatable)")
+    add_spec_option(parser)
     parser.add_argument("--search-path", "-I", action="append", default=[], metavar="DIR")
     parser.add_argument("--variant", nargs="+", default=VARIANTS, choices=VARIANTS,
                         help="variants to report (default all)")
@@ -90,10 +90,10 @@ def _descriptor(args):
         return outcome.spec, outcome.result.descriptor
     if not (args.task and args.failure):
         raise UsageError("expected --descriptor FILE, or --task T and --failure F")
+    from recospec.cli.commands._specs import task_spec
     from recospec.compiler.canonical import canonical_descriptor
-    from recospec.lang.specindex import load_task_spec
 
-    spec = load_task_spec(args.task, args.spec)
+    spec = task_spec(args.task, args.spec)
     return spec, canonical_descriptor(spec, args.task, args.failure)
 
 

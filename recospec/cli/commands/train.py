@@ -14,6 +14,8 @@ import argparse
 import itertools
 import sys
 
+from recospec.cli.commands._specs import add_spec_option
+
 
 def register(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--task", required=True, help="the task (a spec defines it)")
@@ -38,8 +40,7 @@ def register(parser: argparse.ArgumentParser) -> None:
                         help="plain progress lines when not on a terminal (default: per checkpoint)")
     parser.add_argument("--backend", default="process", choices=["process", "ray"])
     parser.add_argument("--workers", type=int, default=None, help="parallel processes")
-    parser.add_argument("--spec", action="append", default=[], metavar="FILE",
-                        help="a .reco spec to look the task up in (repeatable)")
+    add_spec_option(parser)
     parser.add_argument("--base", default=None, metavar="MODULE:CALLABLE|openpi://HOST:PORT|FILE",
                         help="base-policy factory called with the task env, or a policy server "
                              "(openpi://HOST:PORT, or a server .toml file: docs/vla.md)")
@@ -96,10 +97,14 @@ def run(args: argparse.Namespace) -> int:
         base = args.base or DEFAULT_BASE
         base_factory(base)  # a bad --base (or server file) fails before any entry starts
         configs = configs_from_args(args)
-        from recospec.lang.specindex import load_task_spec
+        from recospec.cli.commands._specs import task_spec
         from recospec.train.trainer import check_failures
 
-        check_failures(load_task_spec(args.task, args.spec), args.task, args.failure)
+        spec = task_spec(args.task, args.spec)
+        check_failures(spec, args.task, args.failure)
+        from recospec.fetch.start_states import check_start_states
+
+        check_start_states(spec, args.task, args.failure)  # a Fetch task: each can be reset into
         if len(configs) == 1 and args.backend == "process":
             from recospec.train.trainer import train
 
