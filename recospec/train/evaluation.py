@@ -44,6 +44,32 @@ def sim_detector(*, spec, task: str, env=None, confusion: bool = True, seed: int
     return make_detector(spec, task, env, confusion=confusion, seed=seed)
 
 
+class DeclaredDetector:
+    """A perfect detector from the reset's ground truth: the canonical descriptor (the one
+    ``recospec train`` compiles) of the failure the env was reset into (``info["failure"]``).
+
+    The simulator-state detector knows only the shipped failures' evidence, so a failure
+    written only in a spec (a start block) is evaluated with this one: it tests the trained
+    residual and the dispatcher, not failure detection (docs/tutorial.md).
+    """
+
+    def __init__(self, spec, task: str):
+        self.spec, self.task = spec, task
+
+    def detect(self, observation):
+        from recospec.compiler.canonical import canonical_descriptor
+
+        failure = (observation.info or {}).get("failure")
+        if not isinstance(failure, str) or self.spec.tasks[self.task].failure(failure) is None:
+            return None
+        return canonical_descriptor(self.spec, self.task, failure)
+
+
+def declared_detector(*, spec, task: str, env=None, confusion: bool = True, seed: int = 0):
+    """``recospec evaluate --detector recospec.train.evaluation:declared_detector``."""
+    return DeclaredDetector(spec, task)
+
+
 @dataclass(frozen=True)
 class EvalJob:
     """One method (and library seed) over all trials; plain data, so it crosses processes."""
