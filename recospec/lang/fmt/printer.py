@@ -9,7 +9,8 @@ comment was lost, before it returns). The style follows the shipped specs:
 - items in a fixed order: imports, kinds, components/gates/defs, tasks; inside a task the
   header (instruction, components, min_confidence), entities and classes (in source order),
   goals, stages, mask and regularize, success, rubric, task binds, failures; inside a failure
-  aliases, description, stages, roles, mask, binds;
+  aliases, description, stages, roles, mask, binds, start (its lines: entity, placement,
+  pose, progress, hook);
 - a blank line between groups and around every function, task and failure; a single blank
   line the author put between two items is kept, never more than one, never after ``{``;
 - ``kind`` and failure bodies on their own lines; an entity or stage body with one entry
