@@ -15,6 +15,8 @@ from __future__ import annotations
 
 import argparse
 
+from recospec.cli.commands._specs import add_spec_option, task_spec
+
 TASKS = ("sorting_vegetables", "soda_can_disposal", "toolbox_organization")
 
 
@@ -35,6 +37,7 @@ def register(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--save-trigger", metavar="FILE", default=None,
                         help="also write the trigger state as JSON (docs/state.md), for "
                              "recospec check/explain --trigger FILE")
+    add_spec_option(parser)
 
 
 def run(args: argparse.Namespace) -> int:
@@ -50,8 +53,9 @@ def run(args: argparse.Namespace) -> int:
         from recospec.train.trainer import base_factory
 
         base = base_factory(args.base)
+    spec = task_spec(args.task, args.spec) if args.spec else None
     result = run_demo(args.task, args.failure, seed=args.seed, out=args.out,
-                      steps=args.steps, policy=policy, frames=args.frames, base=base,
+                      steps=args.steps, policy=policy, frames=args.frames, base=base, spec=spec,
                       save_trigger=args.save_trigger)
     for name, path in result.files.items():
         print(f"wrote {name:10s} {path}")
