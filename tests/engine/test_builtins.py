@@ -49,10 +49,11 @@ def test_grounded_state_builtins_read_the_state_and_the_others_do_not():
 
 
 def test_builtins_are_names_not_expression_keywords():
-    # `goal` is also a declaration keyword (`goal broccoli -> dish`); the contextual lexer reads
-    # it as a name inside expressions, so only the expression words must stay clear
+    # `goal` is also a declaration keyword (`goal broccoli -> dish`), `held` a start-block
+    # placement (`start { entity can held }`); the contextual lexer reads both as names inside
+    # expressions, so only the expression words must stay clear
     assert not set(BUILTINS) & expression_words()
-    assert set(BUILTINS) & keywords() == {"goal"}
+    assert set(BUILTINS) & keywords() == {"goal", "held"}
 
 
 def test_keywords_are_the_grammars_terminals():
