@@ -118,7 +118,7 @@ def task_source(task: str, specs: Sequence[str | Path] = ()) -> TaskSource | Non
 
     shipped = shipped_specs_dir() / f"{task}.reco"
     hidden = shipped.is_file() and not is_shipped(path) and task in _TASK_DECL.findall(
-        shipped.read_text(encoding="utf-8"))
+        safeio.read_text(shipped, limit=MAX_SOURCE_BYTES, what="spec"))
     return TaskSource(path, shipped if hidden else None)
 
 

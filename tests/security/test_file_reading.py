@@ -12,6 +12,8 @@ from __future__ import annotations
 import ast
 import io
 import os
+import subprocess
+import sys
 import zipfile
 from pathlib import Path
 
@@ -102,15 +104,21 @@ def test_an_npz_bomb_is_refused_before_allocation(tmp_path):
     bomb = tmp_path / "bomb.npz"
     _npz_bomb(bomb, declared=1024 ** 3)  # 1 GiB of zeros, about 1 MB on disk
     assert bomb.stat().st_size < 4 * 1024 ** 2
-    import resource
-
-    done = cli_proc("eval", "-d", TRACE_DESC, "-t", bomb, timeout=120,
-                    env={"RECOSPEC_CACHE_DIR": str(tmp_path / "cache")})
+    # The CLI runs under a fresh parent that reports its only child's peak memory (this test
+    # process's own RUSAGE_CHILDREN would include every earlier test's subprocesses).
+    probe = ("import resource, subprocess, sys; "
+             "done = subprocess.run(sys.argv[1:], capture_output=True, text=True); "
+             "sys.stderr.write(done.stderr); "
+             "print(resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss); "
+             "sys.exit(done.returncode)")
+    done = subprocess.run([sys.executable, "-c", probe, sys.executable, "-m", "recospec", "eval",
+                           "-d", str(TRACE_DESC), "-t", str(bomb)], capture_output=True,
+                          text=True, timeout=120, check=False,
+                          env={**os.environ, "RECOSPEC_CACHE_DIR": str(tmp_path / "cache")})
     assert done.returncode == 2, done.stderr
     line = one_error_line(done.stderr)
     assert "bomb.npz" in line and "bytes" in line
-    # the child's peak memory stayed far below the declared gigabyte
-    peak_kib = resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss
+    peak_kib = int(done.stdout.strip().splitlines()[-1])  # far below the declared gigabyte
     assert peak_kib < 700 * 1024, peak_kib
 
 
