@@ -5,7 +5,6 @@ from __future__ import annotations
 import json
 import math
 import numbers
-import re
 from collections.abc import Mapping
 from typing import Any
 
@@ -19,6 +18,7 @@ from recospec.descriptor.reasons import (
     too_large,
 )
 from recospec.descriptor.rejection import Reason
+from recospec.safeio import json_depth
 
 
 def input_size(data: bytes | str) -> int:
@@ -119,28 +119,10 @@ def parse_json(data: Any) -> tuple[Any, list[Reason]]:
     return value, []
 
 
-# A string token (possibly unterminated: then it runs to the end) or a bracket. The string part
-# is possessive, so scanning is linear even for pathological input.
-_TOKENS = re.compile(r'"(?:[^"\\]++|\\.)*+"?|[\[\]{}]', re.DOTALL)
-
-
 def max_depth(text: str) -> int:
     """Deepest bracket nesting outside strings, stopping early once past MAX_DEPTH.
 
     Done before parsing so that depth is a rule of ours, not whatever the recursion limit and
     the caller's stack happen to allow the json module.
     """
-    if text.count("[") + text.count("{") <= MAX_DEPTH:
-        return 0
-    depth = deepest = 0
-    for match in _TOKENS.finditer(text):
-        token = match.group()
-        if token in "[{":
-            depth += 1
-            if depth > deepest:
-                deepest = depth
-                if deepest > MAX_DEPTH:
-                    break
-        elif token in "]}":
-            depth = max(0, depth - 1)
-    return deepest
+    return json_depth(text, MAX_DEPTH)
