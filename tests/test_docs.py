@@ -235,3 +235,37 @@ def test_tutorial_files_are_formatted_and_the_fmt_diff_is_real():
         assert hand_written.count(after) == 1, after
         hand_written = hand_written.replace(after, before)
     assert format_text(hand_written, TASK_FILE) == finished
+
+
+def _console_blocks(markdown: str, command: str) -> list[list[str]]:
+    """The output lines of each ```console block that runs ``command`` (``...`` elides lines)."""
+    blocks = re.findall(r"^```console\n(.*?)^```$", markdown, re.DOTALL | re.MULTILINE)
+    out = []
+    for block in blocks:
+        lines = block.splitlines()
+        if lines and lines[0].startswith(f"$ {command}"):
+            first = 1
+            while lines[first - 1].endswith("\\"):  # the command continues on the next line
+                first += 1
+            out.append(lines[first:])
+    return out
+
+
+def test_tutorial_check_output_is_the_real_output(monkeypatch, capsys):
+    """Both `recospec check` blocks print what the command prints (the trigger one elided)."""
+    from recospec.cli import main
+
+    monkeypatch.chdir(ROOT)
+    monkeypatch.setenv("COLUMNS", "400")
+    blocks = _console_blocks(TUTORIAL_MD, "recospec check --spec examples/tutorial/mug_stowing.reco")
+    assert len(blocks) == 2
+    argv = ["check", "--spec", TASK_FILE, "examples/tutorial/door_closed_on_mug.json"]
+    trigger = ["--trigger", "examples/tutorial/door_closed_on_mug_trigger.json"]
+    for shown, extra in zip(blocks, ([], trigger)):
+        assert main([*argv[:3], *extra, argv[3]]) == 0
+        real = capsys.readouterr().out.splitlines()
+        printed = [line for line in shown if line.strip() != "..."]
+        if len(printed) == len(shown):  # nothing elided: the whole output, line for line
+            assert printed == real
+        else:
+            assert all(line in real for line in printed), [x for x in printed if x not in real]

@@ -162,14 +162,21 @@ def _expr_text(expr: ir.Expr) -> str:
     return format_expr(expr)
 
 
-def formula(plan: Plan) -> str:
-    """The reward in the paper's notation, e.g. ``R = g_place(s)·Δφ_place(can_1, trash_can) − Ω``."""
+def formula(plan: Plan, settled: Mapping[str, str] | None = None) -> str:
+    """The reward in the paper's notation, e.g. ``R = g_place(s)·Δφ_place(can_1, trash_can) − Ω``.
+
+    ``settled`` (the roles a trigger state decided) replaces a deferred role's candidate pool, so
+    the line shows the reward that will actually be paid.
+    """
+    settled = settled or {}
     if plan.variant == "potential" and plan.stages:
         return "R = γ·Φ(s′, u′) − Φ(s, u) − Ω(a_r),  Φ(s, u) = rank(u) + progress_u(s)"
     parts = []
     u = "u" if plan.stages else ""
     for t in plan.terms:
-        ents = ", ".join(_show(entity_of(a, plan.roles, t.from_roles)) for a in t.args)
+        ents = ", ".join(
+            settled[a] if t.from_roles and a in settled else _show(entity_of(a, plan.roles, t.from_roles))
+            for a in t.args)
         if plan.variant == "potential":
             g = "g" if t.gated else ""
             parts.append(f"γ·{g}φ_{t.component}(s′; {ents}) − {g}φ_{t.component}(s; {ents})")

@@ -10,6 +10,7 @@ from __future__ import annotations
 from typing import Any
 
 from recospec.compiler.plan import CheckResult, Plan, entity_of, formula
+from recospec.lang.analysis import reads_state
 
 
 def _show_entities(value) -> str:
@@ -37,7 +38,13 @@ def accepted_lines(result: CheckResult, *, full: bool = False, spec=None) -> lis
     for name, role in plan.roles.items():
         head = "roles       " if first else "            "
         first = False
-        if role.status == "resolved":
+        if role.status == "resolved" and _state_filtered(failure, name, spec):
+            # one candidate, but the filter reads the scene: the reward re-checks it at reset,
+            # so it is not settled until a trigger state has confirmed it
+            how = ("confirmed by the trigger state" if name in settled else
+                   "to be confirmed: its filter reads the state and is re-checked at reset")
+            line = f"{head}{name} = {role.value}  ({how})"
+        elif role.status == "resolved":
             line = f"{head}{name} = {role.value}"
         elif name in settled:
             line = f"{head}{name} = {settled[name]}  (settled by the trigger state among {', '.join(role.candidates)})"
@@ -72,7 +79,7 @@ def accepted_lines(result: CheckResult, *, full: bool = False, spec=None) -> lis
             s + (f" (done when {_expr(c)})" if c is not None else "")
             for s, c in zip(plan.stages, plan.completions)) + f"; starts at {plan.stage}")
     out.append(f"variant     {plan.variant}" + (f" (gamma {plan.gamma:g})" if plan.variant == "potential" else ""))
-    out.append(f"reward      {formula(plan)}")
+    out.append(f"reward      {formula(plan, settled)}")
     reg = ", ".join(f"{k} {v:g}" for k, v in plan.regularization.items())
     out.append(f"penalties   {reg or 'none'}")
     for binding in result.bindings or ():
@@ -81,6 +88,11 @@ def accepted_lines(result: CheckResult, *, full: bool = False, spec=None) -> lis
         out.append(f"note        {note}")
     out.append(f"fingerprint {plan.fingerprint}")
     return out
+
+
+def _state_filtered(failure, name: str, spec) -> bool:
+    decl = failure.role(name) if failure is not None else None
+    return decl is not None and decl.where is not None and reads_state(spec, decl.where)
 
 
 def _expr(e) -> str:
