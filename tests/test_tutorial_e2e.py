@@ -62,7 +62,7 @@ def test_a_new_failure_from_spec_to_evaluation(tmp_path, capsys, monkeypatch):
     assert meta["steps"] >= 256
     assert main(["evaluate", *COMMON, "--method", "M4", "--seed", "0", "--trials", "2",
                  "--horizon", "40", "--library", "lib", "--out", "eval", "--workers", "1",
-                 "--detector", "recospec.train.evaluation:declared_detector"]) == 0
+                 "--detector", "declared"]) == 0
     trials = list(csv.DictReader(Path(f"eval/{TASK}_trials.csv").read_text().splitlines()))
     assert len(trials) == 2 and {t["failure"] for t in trials} == {FAILURE}
     assert all(Path(f"eval/{TASK}{ext}").is_file() for ext in (".csv", ".md", ".png"))

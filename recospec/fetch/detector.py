@@ -382,6 +382,24 @@ class SimStateDetector:
         return [e for e in self._info if e not in takes]
 
 
+def require_known_failures(task: str, failures) -> None:
+    """A usage error naming the fix when a failure is one this detector cannot recognize.
+
+    It reads the evidence of the shipped failures only (module docstring); a failure declared in
+    a ``--spec`` file alone would never be reported, and every trial would silently run the base
+    alone. ``declared`` (the canonical descriptor of the failure the env was reset into) tests the
+    residual and the dispatcher without failure detection; a VLM can name any declared failure.
+    """
+    shipped = {f.name for f in task_decl(task).failures} if task in RELATED else set()
+    unknown = [f for f in failures if f not in shipped]
+    if unknown:
+        raise UsageError(
+            f"expected failures the simulator-state detector can recognize ({', '.join(sorted(shipped))}), "
+            f"found {', '.join(repr(f) for f in unknown)}: it knows the shipped failures' evidence only; "
+            "use --detector declared (a perfect detector that reports the failure the env was reset "
+            "into) or --detector vlm")
+
+
 def make_detector(spec: Any = None, task: str | None = None, env: Any = None,
                   confusion: Any = False, seed: int | None = 0, **_options: Any) -> SimStateDetector:
     """The factory ``recospec detect --detector sim`` and ``detector-eval`` call.

@@ -30,6 +30,7 @@ from recospec.train.report import TrialResult
 from recospec.train.residual import compose_action
 
 DEFAULT_DETECTOR = "recospec.train.evaluation:sim_detector"
+DECLARED_DETECTOR = "recospec.train.evaluation:declared_detector"
 
 
 def sim_detector(*, spec, task: str, env=None, confusion: bool = True, seed: int = 0):

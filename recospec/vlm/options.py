@@ -3,8 +3,10 @@
 ``--detector`` picks any :class:`~recospec.ports.Detector` factory, the convention of
 ``recospec evaluate``: a callable ``make(spec=, task=, env=, confusion=, seed=)``. ``vlm`` is
 :func:`recospec.vlm.detector.make_detector` (configured by the ``--base-url`` ... options
-below), ``sim`` the simulator-state detector ``recospec.fetch.detector:make_detector``, and
-``MODULE:CALLABLE`` anything else. Standard library only at import: the commands import this
+below), ``sim`` the simulator-state detector ``recospec.fetch.detector:make_detector``,
+``declared`` a perfect detector that reports the failure a live env was reset into (for failures
+written in a ``--spec`` file alone, which ``sim`` cannot recognize), and ``MODULE:CALLABLE``
+anything else. Standard library only at import: the commands import this
 in ``register``.
 """
 
@@ -20,13 +22,15 @@ from recospec.vlm.frames import DEFAULT_FRAMES, DEFAULT_INTERVAL, STEPS_PER_SECO
 DETECTORS = {
     "vlm": "recospec.vlm.detector:make_detector",
     "sim": "recospec.fetch.detector:make_detector",
+    "declared": "recospec.train.evaluation:declared_detector",
 }
 
 
 def add_detector_options(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("--detector", default="vlm", metavar="vlm|sim|MODULE:CALLABLE",
+    parser.add_argument("--detector", default="vlm", metavar="vlm|sim|declared|MODULE:CALLABLE",
                         help="vlm: a chat-completions VLM (default); sim: the simulator-state "
-                        "detector; or a factory make(spec=, task=, env=, confusion=, seed=)")
+                        "detector (shipped failures); declared: the failure the env was reset "
+                        "into; or a factory make(spec=, task=, env=, confusion=, seed=)")
     from recospec.lang.specindex import SPEC_HELP
 
     parser.add_argument("--spec", action="append", default=[], metavar="FILE", help=SPEC_HELP)

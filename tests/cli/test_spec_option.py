@@ -61,3 +61,30 @@ def test_train_refuses_it_too_before_any_folder_is_made(tmp_path, capsys):
     code = main(["train", "--task", "soda_can_disposal", "--spec", str(TUTORIAL),
                  "--failure", "can_crushed", "--steps", "64", "--library", str(tmp_path / "lib")])
     assert code == 2 and "no start block" in capsys.readouterr().err
+
+
+def test_the_sim_detector_refuses_a_failure_of_the_spec_alone_and_names_the_fix(capsys):
+    """It knows the shipped failures' evidence only: a spec-only failure would never be seen."""
+    pytest.importorskip("mujoco")
+    code = main(["detect", "--env", "soda_can_disposal", "--spec", str(TUTORIAL),
+                 "--failure", "can_lying_beside_bin", "--detector", "sim"])
+    err = capsys.readouterr().err
+    assert code == 2
+    assert "found 'can_lying_beside_bin'" in err and "--detector declared" in err
+
+
+def test_the_declared_detector_reports_the_spec_only_failure_and_the_compiler_accepts_it(capsys):
+    pytest.importorskip("mujoco")
+    code = main(["detect", "--env", "soda_can_disposal", "--spec", str(TUTORIAL),
+                 "--failure", "can_lying_beside_bin", "--detector", "declared"])
+    out = capsys.readouterr().out
+    assert code == 0 and "accepted" in out and "can_lying_beside_bin" in out
+
+
+def test_evaluate_refuses_the_default_detector_for_it_before_any_trial(tmp_path, capsys):
+    pytest.importorskip("stable_baselines3")
+    code = main(["evaluate", "--task", "soda_can_disposal", "--spec", str(TUTORIAL),
+                 "--failure", "can_lying_beside_bin", "--method", "M1", "--trials", "1",
+                 "--library", str(tmp_path / "lib"), "--out", str(tmp_path / "eval")])
+    assert code == 2 and "--detector declared" in capsys.readouterr().err
+    assert not (tmp_path / "eval").exists()

@@ -45,8 +45,8 @@ def _observation(args):
     if args.frames_dir is not None:
         if not args.task:
             raise UsageError("expected --task NAME with FRAMES_DIR, found none")
-        if args.detector == "sim":
-            raise UsageError("the simulator-state detector reads the simulator: use --env")
+        if args.detector in ("sim", "declared"):
+            raise UsageError(f"the {args.detector} detector reads a live env: use --env")
         from recospec.vlm.frames import load_frames
 
         frames = load_frames(args.frames_dir, last=max(count, 1)) if count else []
@@ -77,6 +77,10 @@ def run(args: argparse.Namespace) -> int:
     detector_target(args.detector)  # fail fast if it is not installed
     task, obs, env = _observation(args)
     try:
+        if args.detector == "sim" and env is not None:
+            from recospec.fetch.detector import require_known_failures
+
+            require_known_failures(task, [args.failure])
         spec = task_spec(task, args.spec)
         if task not in spec.tasks:
             from recospec.errors import UsageError

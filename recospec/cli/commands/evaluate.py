@@ -43,7 +43,11 @@ def register(parser: argparse.ArgumentParser) -> None:
     add_spec_option(parser)
     parser.add_argument("--base", default=None, metavar="MODULE:CALLABLE|openpi://HOST:PORT|FILE",
                         help="the base policy the entries were trained behind (docs/vla.md)")
-    parser.add_argument("--detector", default=None, metavar="MODULE:CALLABLE")
+    parser.add_argument("--detector", default=None, metavar="sim|declared|MODULE:CALLABLE",
+                        help="sim: the simulator-state detector (default; shipped failures only); "
+                        "declared: a perfect one that reports the failure each trial was reset "
+                        "into (for failures written in a --spec file alone); or a factory "
+                        "make(spec=, task=, env=, confusion=, seed=)")
 
 
 def run(args: argparse.Namespace) -> int:
@@ -82,6 +86,12 @@ def _run(args: argparse.Namespace) -> int:
     from recospec.fetch.start_states import check_start_states
 
     check_start_states(spec, args.task, args.failure)
+    detector = {"sim": evaluation.DEFAULT_DETECTOR, "declared": evaluation.DECLARED_DETECTOR,
+                None: evaluation.DEFAULT_DETECTOR}.get(args.detector, args.detector)
+    if detector == evaluation.DEFAULT_DETECTOR:
+        from recospec.fetch.detector import require_known_failures
+
+        require_known_failures(args.task, args.failure)
     threshold = args.threshold if args.threshold is not None else float(decl.min_confidence or 0.5)
     jobs = []
     for method in args.method:
@@ -92,7 +102,7 @@ def _run(args: argparse.Namespace) -> int:
                 trials=args.trials, library=args.library, horizon=args.horizon,
                 interval=args.interval, threshold=threshold, confusion=args.confusion == "on",
                 seed0=args.seed0, specs=tuple(args.spec), base=args.base or "",
-                detector=args.detector or evaluation.DEFAULT_DETECTOR))
+                detector=detector))
     library = PolicyLibrary(args.library)
     for job in jobs:  # fail before any trial runs when an entry is missing or stale
         if job.method != "M1":
