@@ -14,7 +14,9 @@
 # the dispatcher and the policy library in the loop (detector confusion on and off) and the
 # training curves. BUDGET is fixed before any run is read: 122,880 env steps (120 rollouts of
 # the cpu preset's 2 x 512 steps), the order of the ~120k steps residual PPO needed to learn a
-# fixable weakness here (shared/facts.md).
+# fixable weakness here (shared/facts.md). TRIALS, fixed before any evaluation: 100 per method
+# and seed, the failures in turn (50 each), so each method meets 150 scenes per failure over its
+# 3 seeds (the issue: at least 20 per method, seed and failure; about 100 scenes, not 20).
 set -euo pipefail
 TASK=$1 CHECK=$2 OTHER=$3 LIB=${4:-runs/results/library}
 BUDGET=${BUDGET:-122880}
@@ -39,7 +41,7 @@ recospec train "${COMMON[@]}" --failure "$CHECK" --variant M2 --seed 0 1 2
 recospec train "${COMMON[@]}" --failure "$OTHER" --variant M2 M3 M4 --seed 0 1 2
 
 EV=(--task "$TASK" --failure "$CHECK" "$OTHER" --method M1 M2 M3 M4 --seed 0 1 2
-    --trials 40 --interval 10 --library "$LIB" --workers 2 --out "$OUT")  # 20 per failure (in turn)
+    --trials 100 --interval 10 --library "$LIB" --workers 2 --out "$OUT")  # 50 per failure (in turn)
 recospec evaluate "${EV[@]}" --confusion on --name "$TASK"
 recospec evaluate "${EV[@]}" --confusion off --name "${TASK}_confusion_off"
 recospec library curves --library "$LIB" --task "$TASK" --out "$OUT" --bin 8192
