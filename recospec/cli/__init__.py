@@ -28,6 +28,7 @@ COMMANDS: dict[str, tuple[str, str]] = {
     "train": ("train", "train residual recovery policies into the policy library"),
     "library": ("library", "list or show the entries of a policy library"),
     "evaluate": ("evaluate", "evaluate M1-M4 with the detector in the loop (table and plot)"),
+    "report": ("report", "pool several evaluations' trials into one table and plot"),
     "detect": ("detect", "ask a failure detector (VLM or simulator) once; print its descriptor"),
     "detector-eval": ("detector_eval", "a detector's failure confusion matrix over env resets"),
 }
