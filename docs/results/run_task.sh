@@ -21,6 +21,8 @@ set -euo pipefail
 TASK=$1 CHECK=$2 OTHER=$3 LIB=${4:-runs/results/library}
 BUDGET=${BUDGET:-122880}
 OUT=docs/results
+# a check at another budget is written beside the 122,880-step one, not over it
+CHECK_OUT="$OUT/${TASK}_learning_check$([ "$BUDGET" = 122880 ] || echo "_$BUDGET")"
 COMMON=(--task "$TASK" --steps "$BUDGET" --checkpoint-every 8192 --log-every 4096
         --library "$LIB" --workers 2 --resume)
 
@@ -32,9 +34,9 @@ done
 recospec train "${COMMON[@]}" --failure "$CHECK" --variant M3 M4 --seed 0 1 2 3
 
 recospec library compare --library "$LIB" --task "$TASK" --failure "$CHECK" \
-  --variants M3 M4 --budget "$BUDGET" --window 16384 --json > "$OUT/${TASK}_learning_check.json"
+  --variants M3 M4 --budget "$BUDGET" --window 16384 --json > "$CHECK_OUT.json"
 recospec library compare --library "$LIB" --task "$TASK" --failure "$CHECK" \
-  --variants M3 M4 --budget "$BUDGET" --window 16384 > "$OUT/${TASK}_learning_check.txt"
+  --variants M3 M4 --budget "$BUDGET" --window 16384 > "$CHECK_OUT.txt"
 [ "${PART:-all}" = check ] && exit 0
 
 recospec train "${COMMON[@]}" --failure "$CHECK" --variant M2 --seed 0 1 2
