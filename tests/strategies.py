@@ -35,8 +35,9 @@ _CHARS = st.one_of(
 )
 STRINGS = st.text(_CHARS, max_size=12)
 
-# Every float a NUMBER (or '-' NUMBER) can lower to: any sign, inf from "1e999", never NaN.
-FLOATS = st.floats(allow_nan=False)
+# Every float a NUMBER (or '-' NUMBER) can lower to: any sign, finite ("1e999" would be inf,
+# which lowering refuses as out-of-range: issue 14, class 9), never NaN.
+FLOATS = st.floats(allow_nan=False, allow_infinity=False)
 COUNTS = st.integers(min_value=0, max_value=10**12)
 
 BINARY_OPS = ["+", "-", "*", "/", "and", "or", "<", "<=", ">", ">=", "==", "!="]

@@ -43,8 +43,10 @@ _EXTRAS = {
 
 class _Parser(argparse.ArgumentParser):
     def error(self, message: str):  # usage errors exit 2, as documented
+        from recospec.cli.output import shown
+
         self.print_usage(sys.stderr)
-        print(f"recospec: error: {message}", file=sys.stderr)
+        print(f"recospec: error: {shown(message)}", file=sys.stderr)
         raise SystemExit(2)
 
 
@@ -85,8 +87,11 @@ def main(argv: list[str] | None = None) -> int:
         return 130
     except RecoError as exc:
         # every command's errors of ours end here: one line (or a diagnostic block), exit 2
-        # unless the error says otherwise (NotFoundError: 1)
-        print(f"recospec: error: {exc}", file=sys.stderr)
+        # unless the error says otherwise (NotFoundError: 1); escaped, since it quotes paths,
+        # labels and file contents (recospec/cli/output.py)
+        from recospec.cli.output import shown
+
+        print(f"recospec: error: {shown(exc)}", file=sys.stderr)
         return exc.exit_code
     except ModuleNotFoundError as exc:
         extra = _EXTRAS.get((exc.name or "").split(".")[0])

@@ -14,7 +14,7 @@ from dataclasses import dataclass
 from typing import Any, Literal
 
 from recospec.compiler.fingerprint import plan_fingerprint
-from recospec.compiler.plan import CheckResult, Plan, StageGate, TermPlan
+from recospec.compiler.plan import CheckResult, Plan, StageGate, TermPlan, check_gamma
 from recospec.compiler.roles import RoleResult, RoleSolver
 from recospec.compiler.stages import completion_roles, stage_gates, tracked_stages
 from recospec.compiler.vocabulary import Vocabulary, vocabulary
@@ -50,6 +50,7 @@ def check(
     """
     if variant not in VARIANTS:
         raise UsageError(f"expected a variant in {', '.join(VARIANTS)}, found {variant!r}")
+    gamma = check_gamma(gamma)
     if isinstance(descriptor, Descriptor):
         desc, reasons, valid = descriptor, [], {}
     else:
@@ -81,7 +82,7 @@ class _Compilation:
         self.spec = spec
         self.desc = desc
         self.variant = variant
-        self.gamma = float(gamma)
+        self.gamma = gamma
         self.reasons: list[Reason] = []
         self.notes: list[str] = []
 

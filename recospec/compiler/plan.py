@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from collections.abc import Mapping
 from dataclasses import dataclass
 from typing import Any
@@ -9,7 +10,20 @@ from typing import Any
 from recospec.compiler.roles import RoleResult
 from recospec.descriptor.reading import Descriptor
 from recospec.descriptor.rejection import Rejection
+from recospec.errors import UsageError
 from recospec.lang import ir
+
+
+def check_gamma(gamma: Any, what: str = "gamma") -> float:
+    """The potential variant's discount as a float: a finite number in [0, 1], else our
+    :class:`UsageError`. NaN compares false with everything, so ``gamma * phi`` with a NaN
+    gamma is NaN and the reward's sanitizing turned every potential term into 0; infinity and
+    negative or >1 discounts are no discount an MDP has."""
+    if isinstance(gamma, bool) or not isinstance(gamma, (int, float)) or not math.isfinite(gamma) \
+            or not 0.0 <= gamma <= 1.0:
+        raise UsageError(f"expected {what} (the discount of --variant potential) to be a finite "
+                         f"number in [0, 1], found {str(gamma)[:40]}")
+    return float(gamma)
 
 
 @dataclass(frozen=True)

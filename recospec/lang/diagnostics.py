@@ -12,6 +12,8 @@ from typing import Literal
 
 from pydantic import BaseModel, ConfigDict
 
+from recospec.safeio import printable
+
 Level = Literal["error", "warning"]
 
 
@@ -70,20 +72,42 @@ class Diagnostic(BaseModel):
         return self.model_dump(mode="json")
 
 
+EXCERPT_CHARS = 160  # a longer source line is shown as a window around the caret
+
+
 def source_excerpt(source: str | None, span: SourceSpan | None) -> str:
-    """The offending line, indented, with a caret (and tildes to the span's end on that line)."""
+    """The offending line, indented, with a caret (and tildes to the span's end on that line).
+
+    The line is someone's file: its control and invisible characters are shown as escapes
+    (:func:`recospec.safeio.printable`, so an ESC in a spec cannot reach the terminal) with the
+    caret moved to match, and a line longer than :data:`EXCERPT_CHARS` is cut to a window
+    around the caret, marked with ``...``.
+    """
     if source is None or span is None:
         return ""
-    lines = source.splitlines()
+    # lines as the parser counts them: only "\n" ends one (splitlines would also split at
+    # U+2028, \x0c, ... and show a later line than the span's)
+    lines = source.split("\n")
+    if lines[-1] == "":  # the text after a final newline is no line
+        lines.pop()
     if not 1 <= span.line <= len(lines):
         return ""
-    text = lines[span.line - 1].replace("\t", " ")
+    text = lines[span.line - 1].removesuffix("\r").replace("\t", " ")
+    start = max(0, min(span.column - 1, len(text)))
     width = 1
     if span.end_line == span.line and span.end_column and span.end_column > span.column:
         width = span.end_column - span.column
-    width = max(1, min(width, len(text) - span.column + 2))
-    caret = " " * (span.column - 1) + "^" + "~" * (width - 1)
-    return f"  {span.line:>4} | {text}\n       | {caret}"
+    width = max(1, min(width, len(text) - start + 1))
+    lo = max(0, start - EXCERPT_CHARS // 2)
+    hi = min(len(text), lo + EXCERPT_CHARS)
+    lo = max(0, min(lo, hi - EXCERPT_CHARS))
+    width = max(1, min(width, hi - start))
+    head, marked, tail = (printable(text[lo:start]), printable(text[start:start + width]),
+                          printable(text[start + width:hi]))
+    shown = ("..." if lo else "") + head + marked + tail + ("..." if hi < len(text) else "")
+    pad = len(head) + (3 if lo else 0)
+    caret = " " * pad + "^" + "~" * (max(1, len(marked)) - 1)
+    return f"  {span.line:>4} | {shown}\n       | {caret}"
 
 
 def has_errors(diagnostics) -> bool:

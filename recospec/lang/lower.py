@@ -110,7 +110,7 @@ class _Lowerer(ExprLowerer):
         return str(tree.children[0])
 
     def signed_number(self, tree: Tree) -> float:
-        value = float(self.tokens(tree)[-1])
+        value = self.number(self.tokens(tree)[-1])
         return -value if tree.data == "neg_number" else value
 
     def function_decl(self, tree: Tree) -> ir.FunctionDecl:
@@ -233,8 +233,10 @@ class _Lowerer(ExprLowerer):
     def class_decl(self, tree: Tree) -> ir.ClassDecl:
         name, count, kind = self.tokens(tree)[:3]
         aliases, attrs = self.entity_body(tree)
-        size = int(count)
-        if size > MAX_CLASS_INSTANCES:
+        size = self.integer(count, f"the instance count of class '{name}'")
+        if size is None:
+            size = MAX_CLASS_INSTANCES
+        elif size > MAX_CLASS_INSTANCES:
             # every instance becomes an entity: refuse before anything expands the class
             self.diagnostics.append(
                 Diagnostic(
@@ -272,7 +274,9 @@ class _Lowerer(ExprLowerer):
         entries = []
         for entry in tree.children:
             comp, value = entry.children
-            entries.append(ir.MaskEntry(component=str(comp), value=int(value), span=self.span(entry)))
+            number = self.integer(value, f"the mask entry of '{comp}'")
+            entries.append(ir.MaskEntry(component=str(comp), value=0 if number is None else number,
+                                        span=self.span(entry)))
         return ir.Mask(entries=tuple(entries), span=self.span(tree))
 
     def regularize_decl(self, tree: Tree) -> list[ir.RegEntry]:

@@ -6,12 +6,15 @@ expression methods are named ``e_<rule>`` after the grammar's expression rules.
 
 from __future__ import annotations
 
+import math
+
 from lark import Token, Tree
 
 from recospec.lang import ir
 from recospec.lang.diagnostics import Diagnostic, SourceSpan
 
 _ESCAPES = {'"': '"', "\\": "\\", "n": "\n", "t": "\t"}
+MAX_INT_DIGITS = 18  # an instance count or a mask entry; any longer integer is a mistake
 
 
 def decode_string(token: Token | str) -> str:
@@ -73,6 +76,39 @@ class ExprLowerer:
             )
         )
 
+    def number(self, token: Token) -> float:
+        """A NUMBER token's value. A numeral that overflows a float (``1e400``, 400 digits)
+        would be infinity and slip past every range check (inf > 0): it is an ``out-of-range``
+        error here, and lowers to 0 so that nothing after it trips over it."""
+        value = float(token)
+        if math.isfinite(value):
+            return value
+        self._out_of_range(token, "a number that fits a float (at most about 1.8e308)")
+        return 0.0
+
+    def integer(self, token: Token, what: str) -> int | None:
+        """An INT token's value, or None (an ``out-of-range`` error) past
+        :data:`MAX_INT_DIGITS` digits: Python refuses to read 4300 digits, and reading many
+        more would take quadratic time."""
+        text = str(token)
+        if len(text.lstrip("0")) <= MAX_INT_DIGITS:
+            return int(text)
+        self._out_of_range(token, f"{what} of at most {MAX_INT_DIGITS} digits")
+        return None
+
+    def _out_of_range(self, token: Token, expected: str) -> None:
+        text = str(token)
+        found = text if len(text) <= 40 else f"a numeral of {len(text)} characters"
+        self.diagnostics.append(
+            Diagnostic(
+                code="out-of-range",
+                level="error",
+                message=f"expected {expected}, found {found}",
+                span=self.span(token),
+                hint="write the number a spec means; no quantity here needs that many digits",
+            )
+        )
+
     @staticmethod
     def tokens(tree: Tree) -> list[Token]:
         return [c for c in tree.children if isinstance(c, Token)]
@@ -90,7 +126,7 @@ class ExprLowerer:
         return method(node)
 
     def e_number(self, t: Tree) -> ir.Expr:
-        return ir.Num(value=float(t.children[0]), span=self.span(t))
+        return ir.Num(value=self.number(t.children[0]), span=self.span(t))
 
     def e_true(self, t: Tree) -> ir.Expr:
         return ir.Bool(value=True, span=self.span(t))

@@ -130,4 +130,12 @@ def load_task_spec(task: str, specs: Sequence[str | Path] = ()) -> ir.Spec:
         raise UsageError(f"expected a spec that defines task {task!r}, found none")
     if not result.ok:
         raise SpecError(result.diagnostics, result.sources)
+    if task not in result.spec.tasks:
+        # found by its normalized label (as a descriptor's task is), but a command-line task
+        # names library folders and envs: only the spec's own spelling is one name
+        from recospec.lang.labels import normalize_label
+
+        same = [n for n in result.spec.tasks if normalize_label(n) == normalize_label(task)]
+        raise UsageError(f"expected a task name as its spec writes it, found {task!r}"
+                         + (f"; did you mean {same[0]}?" if same else ""))
     return result.spec

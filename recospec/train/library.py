@@ -85,7 +85,19 @@ def _check_meta(meta, where: Path) -> dict:
         if not isinstance(value, dict):
             raise LibraryError(f"expected evaluation {str(name)[:40]!r} in {where} to be an "
                                "object")
+        for field, (low, high) in _EVALUATION_RANGES.items():
+            number = value.get(field, low)
+            if type(number) not in (int, float) or not math.isfinite(number) \
+                    or not low <= number <= high:
+                raise LibraryError(f"expected evaluation {str(name)[:40]!r} field {field!r} in "
+                                   f"{where} to be a number in [{low:g}, {high:g}], found "
+                                   f"{str(number)[:40]!r}")
     return meta
+
+
+# the evaluation results recospec shows (library ls) and the range each must be in
+_EVALUATION_RANGES = {"success_rate": (0.0, 1.0), "qscore": (0.0, math.inf),
+                      "active_fraction": (0.0, 1.0), "trials": (0, math.inf)}
 
 
 @dataclass(frozen=True)

@@ -115,7 +115,6 @@ def test_minimal_parentheses(source, printed):
         ("2.5E3", "2500"),
         ("1e-9", "1e-09"),
         ("1e16", "1e+16"),
-        ("1e999", "1e999"),
         ("-0", "-0"),
         ("007", "7"),
         ("-1.5", "-1.5"),
@@ -123,6 +122,12 @@ def test_minimal_parentheses(source, printed):
 )
 def test_numbers_print_shortest(source, printed):
     assert body_of(source) == printed
+
+
+def test_a_literal_that_overflows_a_float_is_refused_not_formatted_as_infinity():
+    # 1e999 used to lower to inf (and print back as 1e999); it is an out-of-range error now
+    with pytest.raises(SpecError, match="out-of-range"):
+        body_of("1e999")
 
 
 def test_number_refuses_nan():

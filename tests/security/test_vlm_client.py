@@ -13,9 +13,9 @@ import json
 import socket
 import threading
 import time
-from http.server import BaseHTTPRequestHandler, ThreadingHTTPServer
 
 import pytest
+from security_helpers import VLMServer, completion, reply
 
 from recospec.vlm.client import ChatClient
 from recospec.vlm.errors import VLMError, VLMTimeoutError
@@ -24,65 +24,13 @@ KEY = "sk-secret-key-for-the-tests"
 MESSAGES = [{"role": "user", "content": "hi"}]
 
 
-def _completion(text: str) -> bytes:
-    return json.dumps({"choices": [{"message": {"role": "assistant", "content": text},
-                                    "finish_reason": "stop"}]}).encode()
-
-
-class _Server:
-    """A loopback HTTP server running ``handle(handler)`` for every request; records them."""
-
-    def __init__(self, handle):
-        self.requests: list[dict] = []
-        outer = self
-
-        class Handler(BaseHTTPRequestHandler):
-            def log_message(self, *args):  # quiet
-                pass
-
-            def _any(self):
-                length = int(self.headers.get("Content-Length") or 0)
-                body = self.rfile.read(length) if length else b""
-                outer.requests.append({"method": self.command, "path": self.path,
-                                       "headers": dict(self.headers), "body": body})
-                handle(self)
-
-            do_GET = do_POST = do_PUT = do_HEAD = _any
-
-        self.httpd = ThreadingHTTPServer(("127.0.0.1", 0), Handler)
-        self.httpd.daemon_threads = True
-        self.thread = threading.Thread(target=self.httpd.serve_forever, daemon=True)
-
-    @property
-    def url(self) -> str:
-        return f"http://127.0.0.1:{self.httpd.server_address[1]}/v1"
-
-    def __enter__(self):
-        self.thread.start()
-        return self
-
-    def __exit__(self, *exc):
-        self.httpd.shutdown()
-        self.httpd.server_close()
-
-
-def _reply(handler, body: bytes, code: int = 200, headers: dict | None = None):
-    handler.send_response(code)
-    for k, v in (headers or {}).items():
-        handler.send_header(k, v)
-    handler.send_header("Content-Type", "application/json")
-    handler.send_header("Content-Length", str(len(body)))
-    handler.end_headers()
-    handler.wfile.write(body)
-
-
 @pytest.mark.parametrize("code", [301, 302, 303, 307, 308])
 @pytest.mark.parametrize("scheme", ["http", "ftp", "file"])
 def test_a_redirect_is_an_error_naming_the_location_and_the_key_goes_nowhere(code, scheme):
-    with _Server(lambda h: _reply(h, _completion("stolen"))) as thief:
+    with VLMServer(lambda h: reply(h, completion("stolen"))) as thief:
         target = {"http": thief.url + "/chat/completions", "ftp": "ftp://127.0.0.1:1/x",
                   "file": "file:///etc/passwd"}[scheme]
-        with _Server(lambda h: _reply(h, b"", code, {"Location": target})) as server:
+        with VLMServer(lambda h: reply(h, b"", code, {"Location": target})) as server:
             client = ChatClient(server.url, api_key=KEY, retries=2, backoff=0, timeout=5)
             with pytest.raises(VLMError) as info:
                 client.complete(MESSAGES)
@@ -96,7 +44,7 @@ def _drip(handler, *, headers_too: bool, outcome: dict):
     """Answer 200 with a valid reply, one byte every 0.1 s: the body, or (``headers_too``) the
     status line and headers, then the body at once. Record in
     ``outcome`` whether all of it could be sent (``"sent"``) or the client hung up first."""
-    body = _completion("{}")
+    body = completion("{}")
     head = (f"HTTP/1.1 200 OK\r\nContent-Type: application/json\r\n"
             f"Content-Length: {len(body)}\r\n\r\n").encode()
     try:
@@ -124,7 +72,7 @@ def _drip(handler, *, headers_too: bool, outcome: dict):
 def test_a_dripping_server_cannot_outlive_the_deadline(headers_too):
     # a whole valid reply arrives eventually (8+ s at this pace); a 1 s deadline must end it
     outcome = {"done": threading.Event()}
-    with _Server(lambda h: _drip(h, headers_too=headers_too, outcome=outcome)) as server:
+    with VLMServer(lambda h: _drip(h, headers_too=headers_too, outcome=outcome)) as server:
         client = ChatClient(server.url, retries=0, backoff=0, timeout=1.0)
         with pytest.raises(VLMTimeoutError):
             client.complete(MESSAGES)
@@ -165,7 +113,7 @@ def test_re_prompts_stay_bounded_whatever_the_reply(kind):
     from recospec.vlm.detector import VLMDetector
 
     huge = json.dumps(HUGE_REPLIES[kind])
-    with _Server(lambda h: _reply(h, _completion(huge))) as server:
+    with VLMServer(lambda h: reply(h, completion(huge))) as server:
         detector = VLMDetector(spec_for("soda_can_disposal"),
                                ChatClient(server.url, retries=0, backoff=0, timeout=30),
                                max_tries=3)

@@ -96,10 +96,12 @@ class Session:
         for d in args.search_path:
             if not Path(d).is_dir():
                 raise UsageError(f"expected a search-path directory, found none at {d!r}")
+        from recospec.compiler.plan import check_gamma
+
         session = cls(
             SpecIndex(specs=args.spec, search_path=args.search_path),
             variant=args.variant,
-            gamma=args.gamma,
+            gamma=check_gamma(args.gamma, "--gamma"),
             json_out=getattr(args, "json", False),
         )
         if getattr(args, "trigger", None):
@@ -191,9 +193,9 @@ class Session:
     @property
     def console(self):
         if self._console is None:
-            from rich.console import Console
+            from recospec.cli.output import console
 
-            self._console = Console(highlight=False, soft_wrap=True)
+            self._console = console()
         return self._console
 
     def report(self, source: str, line: int | None, outcome: Outcome, *, quiet: bool = False,
@@ -205,21 +207,20 @@ class Session:
             obj = {"source": source, "line": line, **result.to_json()}
             sys.stdout.write(json.dumps(obj) + "\n")
             return
-        from rich.markup import escape
-
+        from recospec.cli.output import markup
         from recospec.compiler.trace import accepted_lines, rejected_lines
 
         lines = self._pending
         if result.accepted:
-            lines.append(f"[bold green]accepted[/] {escape(where)}")
+            lines.append(f"[bold green]accepted[/] {markup(where)}")
             if not quiet:
-                lines += ["  " + escape(text)
+                lines += ["  " + markup(text)
                           for text in accepted_lines(result, full=full, spec=outcome.spec)]
         else:
             n = len(result.rejection.reasons)
-            lines.append(f"[bold red]rejected[/] {escape(where)} ({n} reason{'s' if n != 1 else ''})")
+            lines.append(f"[bold red]rejected[/] {markup(where)} ({n} reason{'s' if n != 1 else ''})")
             if not quiet:
-                lines += ["  " + escape(text) for text in rejected_lines(result)]
+                lines += ["  " + markup(text) for text in rejected_lines(result)]
         if not self.buffered or len(lines) >= _CHUNK:
             self.flush()
 

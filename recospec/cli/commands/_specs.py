@@ -32,13 +32,14 @@ def task_spec(task: str, specs: Sequence[str], stream=None):
 
 def announce(task: str, specs: Sequence[str], stream=None) -> None:
     """``task T from FILE`` and, when FILE hides a shipped task, a warning: on stderr."""
+    from recospec.cli.output import shown
     from recospec.lang.specindex import task_source
 
     stream = stream or sys.stderr
     source = task_source(task, specs)
     if source is None:
         return
-    print(f"recospec: task {task} from {source.path}", file=stream)
+    print(shown(f"recospec: task {task} from {source.path}"), file=stream)
     if source.shadows is not None:
-        print(f"recospec: warning: {source.path} defines task {task}, shadowing the shipped "
-              f"spec {source.shadows} (not used)", file=stream)
+        print(shown(f"recospec: warning: {source.path} defines task {task}, shadowing the "
+                    f"shipped spec {source.shadows} (not used)"), file=stream)

@@ -57,5 +57,7 @@ def run(args: argparse.Namespace) -> int:
     if args.json:
         print(json.dumps([r.to_json() for r in results], indent=2))
     else:
-        print(table, end="")
+        from recospec.cli.output import echo
+
+        echo(table, end="")
     return 0

@@ -57,10 +57,12 @@ def run(args: argparse.Namespace) -> int:
     result = run_demo(args.task, args.failure, seed=args.seed, out=args.out,
                       steps=args.steps, policy=policy, frames=args.frames, base=base, spec=spec,
                       save_trigger=args.save_trigger)
+    from recospec.cli.output import echo
+
     for name, path in result.files.items():
-        print(f"wrote {name:10s} {path}")
+        echo(f"wrote {name:10s} {path}")
     if not result.accepted:
-        print(f"the descriptor was not accepted (or no failure was seen); see {result.out}")
+        echo(f"the descriptor was not accepted (or no failure was seen); see {result.out}")
         return 1
     print(f"{policy}: {result.steps} steps, Q-score {result.qscore_start:g} -> "
           f"{result.qscore_end:g}, success {result.success}, "

@@ -14,7 +14,6 @@ from __future__ import annotations
 
 import argparse
 import json
-import sys
 
 
 def register(parser: argparse.ArgumentParser) -> None:
@@ -105,30 +104,34 @@ def run(args: argparse.Namespace) -> int:
 
 
 def _print_attempts(attempts: list[dict]) -> None:
+    """The VLM's tries on stderr; its replies and errors are the server's text: escaped."""
+    from recospec.cli.output import echo
+
     for a in attempts:
         head = f"try {a['index']}: {a['status']}"
         if a["error"]:
             head += f": {a['error']}"
-        print(head, file=sys.stderr)
+        echo(head, err=True)
         if a["reply"] is not None and a["status"] != "accepted":
-            print(f"  reply: {a['reply'][:300]}", file=sys.stderr)
+            echo(f"  reply: {a['reply'][:300]}", err=True)
         for r in a["reasons"]:
-            print(f"  [{r['code']}] {r['field']}: {r['message']}", file=sys.stderr)
+            echo(f"  [{r['code']}] {r['field']}: {r['message']}", err=True)
 
 
 def _print_human(task: str, descriptor, result, spec) -> None:
+    from recospec.cli.output import echo
     from recospec.compiler.trace import accepted_lines, rejected_lines
 
     if descriptor is None:
-        print(f"no descriptor for task {task}: the detector saw no failure, or the model gave "
-              "none it could stand by (the base policy keeps acting)")
+        echo(f"no descriptor for task {task}: the detector saw no failure, or the model gave "
+             "none it could stand by (the base policy keeps acting)")
         return
     print(json.dumps(descriptor, indent=2))
     if result.accepted:
         print("accepted")
         for line in accepted_lines(result, spec=spec):
-            print("  " + line)
+            echo("  " + line)
     else:
         print(f"rejected ({len(result.rejection.reasons)} reason(s))")
         for line in rejected_lines(result):
-            print("  " + line)
+            echo("  " + line)

@@ -19,7 +19,6 @@ from __future__ import annotations
 
 import argparse
 import json
-import sys
 
 
 def register(parser: argparse.ArgumentParser) -> None:
@@ -51,9 +50,11 @@ def run(args: argparse.Namespace) -> int:
     if args.interval < 1:
         raise UsageError(f"expected --interval >= 1, found {args.interval}")
 
+    from recospec.cli.output import echo
+
     def progress(d):
         if not args.quiet:
-            print(f"{d.task} {d.failure} seed {d.seed}: {d.predicted or 'none'}", file=sys.stderr)
+            echo(f"{d.task} {d.failure} seed {d.seed}: {d.predicted or 'none'}", err=True)
 
     matrix, detections = evaluate(
         args.env, lambda task: load_spec_for(task, args.spec),

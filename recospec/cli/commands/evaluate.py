@@ -118,6 +118,8 @@ def _run(args: argparse.Namespace) -> int:
                 title=f"{args.task}: {args.trials} trials per method and seed, "
                       f"detector confusion {args.confusion}")
     evaluation.record_in_library(results, library, name)
-    print(report.markdown(summaries))
-    print(f"wrote {out / name}.csv, .md, .png and {name}_trials.csv")
+    from recospec.cli.output import echo
+
+    echo(report.markdown(summaries))
+    echo(f"wrote {out / name}.csv, .md, .png and {name}_trials.csv")
     return 0

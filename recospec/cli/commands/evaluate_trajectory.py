@@ -55,6 +55,8 @@ def run(args: argparse.Namespace) -> int:
 def _print_table(report: dict, console) -> None:
     from rich.table import Table
 
+    from recospec.cli.output import markup
+
     steps = report["steps"]
     terms = [k for k in steps[0] if k not in ("t", "total", "stage", "next_stage", "stage_reward")
              and not k.startswith("-") and not k.endswith(".gate")] if steps else []
@@ -64,11 +66,11 @@ def _print_table(report: dict, console) -> None:
     stage_col = ("stage",) if staged else ()
     paid_col = ("stage reward",) if staged else ()
     for c in ("t", *stage_col, *terms, *paid_col, "gates", "penalty", "total"):
-        table.add_column(c, justify="right", no_wrap=True)
+        table.add_column(markup(c), justify="right", no_wrap=True)
     for row in steps:
         gates = " ".join(f"{row[f'{c}.gate']:g}" for c in terms)
         penalty = sum(v for k, v in row.items() if k.startswith("-"))
-        stage = (str(row["stage"]),) if staged else ()
+        stage = (markup(row["stage"]),) if staged else ()
         paid = (_fmt(row["stage_reward"]),) if staged else ()
         table.add_row(str(row["t"]), *stage, *(_fmt(row[c]) for c in terms), *paid, gates,
                       _fmt(penalty), _fmt(row["total"]))
@@ -78,9 +80,9 @@ def _print_table(report: dict, console) -> None:
                   *((_fmt(totals.get("stage_reward", 0.0)),) if staged else ()), "",
                   _fmt(penalty), _fmt(totals["total"]))
     console.print(table)
-    console.print("bindings: " + "; ".join(", ".join(f"{k}={v}" for k, v in b.items())
-                                          for b in report["bindings"]))
-    console.print(f"fingerprint: {report['fingerprint']}")
+    console.print("bindings: " + markup("; ".join(", ".join(f"{k}={v}" for k, v in b.items())
+                                                 for b in report["bindings"])))
+    console.print(f"fingerprint: {markup(report['fingerprint'])}")
 
 
 def _fmt(x) -> str:

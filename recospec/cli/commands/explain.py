@@ -23,9 +23,8 @@ def register(parser: argparse.ArgumentParser) -> None:
 def run(args: argparse.Namespace) -> int:
     if not args.descriptor:
         raise UsageError("expected a DESCRIPTOR file (or - for stdin), found none")
-    from rich.markup import escape
-
     from recospec.cli.commands._common import Session
+    from recospec.cli.output import markup
     from recospec.compiler.trace import trigger_lines
     from recospec.reward.compiled import CompiledReward
 
@@ -48,7 +47,7 @@ def run(args: argparse.Namespace) -> int:
         return 0
     session.report(source, line, outcome, full=True)
     for text in extra:
-        session.console.print("  " + escape(text))
+        session.console.print("  " + markup(text))
     return 0
 
 

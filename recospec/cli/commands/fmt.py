@@ -20,6 +20,8 @@ import sys
 import tempfile
 from pathlib import Path
 
+from recospec.cli.output import shown
+
 
 def register(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("files", nargs="+", metavar="FILE", help=".reco files or directories")
@@ -48,26 +50,27 @@ def run(args: argparse.Namespace) -> int:
             source = read_source(path)
             formatted = format_text(source, str(path))
         except RecoError as exc:
-            print(_render(exc), file=sys.stderr)
+            print(shown(_render(exc)), file=sys.stderr)
             failed += 1
             continue
         if formatted == source:
             continue
         changed += 1
         if args.diff:
-            sys.stdout.writelines(unified_diff(source, formatted, str(path)))
+            sys.stdout.writelines(shown(ln) for ln in unified_diff(source, formatted, str(path)))
             continue
         if args.check:
-            print(f"would reformat {path}")
+            print(shown(f"would reformat {path}"))
             continue
         try:
             write_atomic(path, formatted)
         except OSError as exc:
-            print(f"{path}: error[io-error]: expected a writable file, found {exc}", file=sys.stderr)
+            print(shown(f"{path}: error[io-error]: expected a writable file, found {exc}"),
+                  file=sys.stderr)
             failed += 1
             changed -= 1
             continue
-        print(f"reformatted {path}")
+        print(shown(f"reformatted {path}"))
     dry = args.check or args.diff
     verb = "would be reformatted" if dry else "reformatted"
     print(
@@ -101,7 +104,7 @@ def _expand(names: list[str]) -> tuple[list[Path], int]:
         elif path.is_file():
             paths.append(path)
         else:
-            print(f"recospec fmt: error: expected a file or directory, found no '{name}'",
+            print(shown(f"recospec fmt: error: expected a file or directory, found no '{name}'"),
                   file=sys.stderr)
             status = 2
     return paths, status

@@ -12,7 +12,6 @@ from __future__ import annotations
 
 import argparse
 import json
-import sys
 
 from recospec.errors import NotFoundError, UsageError
 
@@ -61,7 +60,9 @@ def run(args: argparse.Namespace) -> int:
         entry = library.get(EntryKey(task, failure, variant, int(seed)))
     except LibraryError as exc:
         raise NotFoundError(str(exc)) from None
-    print(json.dumps(entry.meta, indent=2, sort_keys=True))
+    from recospec import safeio
+
+    print(safeio.dumps_json(entry.meta, indent=2, sort_keys=True))
     return 0
 
 
@@ -69,38 +70,49 @@ def _ls(library, as_json: bool) -> int:
     entries = list(library.entries())
     pending = library.in_progress()
     if as_json:
-        print(json.dumps({"entries": [e.meta for e in entries],
-                          "in_progress": [str(p) for p in pending],
-                          "running": [str(p) for p in library.running()],
-                          "unreadable": [{"path": str(p), "error": why}
-                                         for p, why in library.unreadable()]},
-                         indent=2, sort_keys=True))
+        from recospec import safeio
+
+        # meta.json was read strictly (finite numbers only); dumps_json keeps it that way
+        print(safeio.dumps_json({"entries": [e.meta for e in entries],
+                                 "in_progress": [str(p) for p in pending],
+                                 "running": [str(p) for p in library.running()],
+                                 "unreadable": [{"path": str(p), "error": why}
+                                                for p, why in library.unreadable()]},
+                                indent=2, sort_keys=True))
         return 0
-    from rich.console import Console
     from rich.table import Table
 
-    table = Table(title=f"policy library {library.root}")
+    from recospec.cli.output import console as make_console
+    from recospec.cli.output import markup
+
+    # names, paths and learners come from the library's folders and meta.json: escaped
+    table = Table(title=f"policy library {markup(library.root)}")
     for col in ("task", "failure", "variant", "seed", "learner", "steps", "evaluation"):
         table.add_column(col)
     for e in entries:
-        evals = ", ".join(f"{n}: {r.get('success_rate', 0):.2f}/{r.get('qscore', 0):.2f}"
+        evals = ", ".join(f"{n}: {_rate(r.get('success_rate'))}/{_rate(r.get('qscore'))}"
                           for n, r in sorted(e.meta.get("evaluation", {}).items()))
-        table.add_row(e.key.task, e.key.failure, e.key.variant, str(e.key.seed), e.learner,
-                      str(e.steps), evals or "-")
-    console = Console()
+        table.add_row(*(markup(x) for x in (e.key.task, e.key.failure, e.key.variant,
+                                             e.key.seed, e.learner, e.steps, evals or "-")))
+    console = make_console(soft_wrap=False)
     console.print(table)
     running = set(library.running())
     for p in pending:
         if p in running:
-            console.print(f"training now: {p}")
+            console.print(f"training now: {markup(p)}")
         else:
-            console.print(f"unfinished (resume with --resume): {p}")
+            console.print(f"unfinished (resume with --resume): {markup(p)}")
     broken = library.unreadable()
     for _, why in broken:
-        console.print(f"unreadable: {why}", markup=False)
+        console.print(f"unreadable: {markup(why)}")
     if not entries and not pending and not broken:
         console.print("no entries")
     return 0
+
+
+def _rate(value) -> str:
+    """An evaluation number as shown in the table (meta.json checks it is one, or absent)."""
+    return "-" if value is None else f"{value:.2f}"
 
 
 def _curves(library, args: argparse.Namespace) -> int:
@@ -114,9 +126,11 @@ def _curves(library, args: argparse.Namespace) -> int:
         points, missing = curves.collect(library, args.task, bin_steps=args.bin)
     except UsageError as exc:
         raise NotFoundError(str(exc)) from None
+    from recospec.cli.output import echo
+
     for label in missing:
-        print(f"recospec: note: {label} has no training logs (trained with --no-tensorboard?)",
-              file=sys.stderr)
+        echo(f"recospec: note: {label} has no training logs (trained with --no-tensorboard?)",
+             err=True)
     if not points:
         raise NotFoundError(f"expected training logs for task '{args.task}', found none")
     out = Path(args.out)
@@ -130,8 +144,8 @@ def _curves(library, args: argparse.Namespace) -> int:
         f"Training curves of {args.task}: mean ± sd across seeds over the last fifth of "
         f"training (bins of {args.bin} env steps)\n\n" + table, encoding="utf-8")
     curves.plot(points, out / f"{stem}.png", title=f"{args.task}: training episodes")
-    print(table, end="")
-    print(f"wrote {out / (stem + '.csv')}, {out / (stem + '.md')}, {out / (stem + '.png')}")
+    echo(table, end="")
+    echo(f"wrote {out / (stem + '.csv')}, {out / (stem + '.md')}, {out / (stem + '.png')}")
     return 0
 
 
@@ -146,8 +160,10 @@ def _compare(library, args: argparse.Namespace) -> int:
     if args.json:
         print(json.dumps(result.to_json(), indent=2))
         return 0
+    from recospec.cli.output import echo
+
     t, p = result.t_test()
-    print(f"{args.task}/{args.failure}: training success at {args.budget} env steps "
+    echo(f"{args.task}/{args.failure}: training success at {args.budget} env steps "
           f"(rollouts ending in the last {args.window}), {len(result.seeds)} paired seeds")
     for seed, x, y in zip(result.seeds, result.success_a, result.success_b):
         print(f"  seed {seed}: {a} {x:.3f}  {b} {y:.3f}  difference {y - x:+.3f}")

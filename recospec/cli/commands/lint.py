@@ -93,12 +93,13 @@ def _plural(n: int, word: str) -> str:
 
 
 def _print_text(results, *, quiet: bool = False) -> None:
-    from rich.console import Console
     from rich.text import Text
 
+    from recospec.cli.output import console as make_console
+    from recospec.cli.output import shown as esc
     from recospec.lang.diagnostics import sort_key, source_excerpt
 
-    console = Console(highlight=False, soft_wrap=True)
+    console = make_console()
     seen: set[tuple] = set()
     shown = []
     for _, result in results:
@@ -113,21 +114,21 @@ def _print_text(results, *, quiet: bool = False) -> None:
             continue
         style = "bold red" if d.level == "error" else "bold yellow"
         head = Text()
-        head.append(str(d.span) if d.span else "<spec>", style="bold")
+        head.append(esc(d.span) if d.span else "<spec>", style="bold")
         head.append(": ")
         head.append(d.level, style=style)
         head.append(f"[{d.code}]", style=style)
-        head.append(f": {d.message}")
+        head.append(f": {esc(d.message)}")
         console.print(head)
         if quiet:
             continue
         excerpt = source_excerpt(sources.get(d.span.file) if d.span else None, d.span)
         if excerpt:
-            console.print(Text(excerpt))
+            console.print(Text(excerpt))  # source_excerpt escapes the line itself
         if d.hint:
-            console.print(Text(f"  hint: {d.hint}", style="cyan"))
+            console.print(Text(f"  hint: {esc(d.hint)}", style="cyan"))
         for note in d.notes:
-            console.print(Text(note.render(), style="dim"))
+            console.print(Text(esc(note.render()), style="dim"))
         console.print()
     errors = sum(d.level == "error" for d, _ in shown)
     warnings = len(shown) - errors

@@ -49,10 +49,9 @@ def register(parser: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    import math
+    from recospec.compiler.plan import check_gamma
 
-    if not math.isfinite(args.gamma) or not 0 < args.gamma <= 1:
-        raise UsageError(f"expected --gamma in (0, 1], found {args.gamma}")
+    check_gamma(args.gamma, "--gamma")
     if not set(args.require) <= set(args.variant):
         raise UsageError("expected every --require variant among --variant")
     spec, descriptor = _descriptor(args)
@@ -131,17 +130,18 @@ def _record(args) -> list[Path]:
 
 
 def _print(report) -> None:
-    from rich.console import Console
-    from rich.markup import escape
     from rich.table import Table
 
-    console = Console(highlight=False)
+    from recospec.cli.output import console as make_console
+    from recospec.cli.output import markup
+
+    console = make_console(soft_wrap=False)
     table = Table(title="return per trajectory" + ("" if report.penalties else " (no penalties)"))
     for col in ("trajectory", "behaviour", "recovers", *(v.variant for v in report.variants)):
         table.add_column(col, justify="left" if col in ("trajectory", "behaviour") else "right")
     for i, name in enumerate(report.names):
         cells = [_num(v.returns[i]) for v in report.variants]
-        table.add_row(escape(name), escape(report.behaviours[i]),
+        table.add_row(markup(name), markup(report.behaviours[i]),
                       "yes" if report.recovering[i] else "no", *cells)
     console.print(table)
     for v in report.variants:

@@ -87,6 +87,8 @@ def configs_from_args(args: argparse.Namespace) -> list:
 
 
 def run(args: argparse.Namespace) -> int:
+    from recospec.cli.output import echo
+
     if args.trust_library:  # the environment carries it into worker processes too
         import os
 
@@ -109,16 +111,17 @@ def run(args: argparse.Namespace) -> int:
             from recospec.train.trainer import train
 
             entry = train(configs[0], base=base, device=args.device)
-            print(f"trained {entry.key.label()}: {entry.steps} steps ({entry.learner}) -> {entry.path}")
+            echo(f"trained {entry.key.label()}: {entry.steps} steps ({entry.learner}) -> "
+                 f"{entry.path}")
             return 0
         from recospec.train.parallel import train_many
 
         def report(result):
             label = result.config.key.label()
             if result.ok:
-                print(f"trained {label}: {result.steps} steps -> {result.path}", flush=True)
+                echo(f"trained {label}: {result.steps} steps -> {result.path}", flush=True)
             else:
-                print(f"failed {label}: {result.error}", file=sys.stderr, flush=True)
+                echo(f"failed {label}: {result.error}", err=True, flush=True)
 
         results = train_many(configs, backend=args.backend, workers=args.workers, base=base,
                              on_done=report, device=args.device)
