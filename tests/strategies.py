@@ -16,6 +16,7 @@ import functools
 from hypothesis import strategies as st
 
 from recospec.lang import ir
+from recospec.lang.labels import label_problem
 from recospec.lang.parser import keywords
 from recospec.lang.shipped import grammar_path
 
@@ -34,6 +35,12 @@ _CHARS = st.one_of(
     st.characters(blacklist_characters="\x00", blacklist_categories=("Cs",)),
 )
 STRINGS = st.text(_CHARS, max_size=12)
+
+# Labels the label rule accepts (docs/decisions.md, "Labels"): drawn from the categories it
+# allows, then the few compatibility characters left filtered out.
+LABEL_CHARS = st.characters(blacklist_categories=("Cc", "Cf", "Cs", "Co", "Cn", "Zl", "Zp", "Zs"))
+VALID_LABELS = st.text(st.one_of(LABEL_CHARS, st.just(" ")), min_size=1, max_size=12).filter(
+    lambda s: s.strip() and label_problem(s) is None)
 
 # Every float a NUMBER (or '-' NUMBER) can lower to: any sign, finite ("1e999" would be inf,
 # which lowering refuses as out-of-range: issue 14, class 9), never NaN.

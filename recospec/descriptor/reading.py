@@ -18,7 +18,10 @@ Decisions taken here (docs/decisions.md, "Descriptors"):
 - A UTF-8 byte-order mark at the start is accepted and ignored (RFC 8259 section 8.1 lets a
   parser do so, and Windows editors write one); any other non-UTF-8 byte is ``invalid_json``.
 - Labels (``task``, ``failure``, ``stage``, each entity) must be non-blank strings without lone
-  surrogates: a blank label normalizes to nothing and could never match.
+  surrogates: a blank label normalizes to nothing and could never match. Nor may they hold a
+  control, invisible format or compatibility character, or a space other than U+0020
+  (:func:`recospec.lang.labels.label_problem`): the compiler would never match them, or would
+  match a lookalike.
 - JSON ``null`` is not a string: ``"task": null`` is a schema error; leave the key out instead.
 - Numbers: a boolean is not a number, and NaN, Infinity, numbers that overflow a float (1e400)
   and integers too long to read are schema errors. ``reward_mask`` entries may be numbers or
@@ -48,6 +51,7 @@ from recospec.descriptor.reasons import (
     unknown_key,
 )
 from recospec.descriptor.rejection import Reason
+from recospec.lang.labels import label_problem
 
 Label = Annotated[StrictStr, Field(min_length=1, pattern=r"\S")]
 
@@ -222,6 +226,11 @@ def _check_label(name: str, value: Any, path: str | None = None) -> tuple[Any, l
         found = "a string with a lone surrogate (not Unicode text)"
         hint = "write characters above U+FFFF as UTF-8 or as a full \\uD8xx\\uDCxx pair"
         return None, [schema_reason(path, "a string of Unicode characters", found, value, hint)]
+    problem = label_problem(value)
+    if problem is not None:  # a label the compiler would never match, or match by a lookalike
+        hint = "write the label in plain visible characters, spaces as U+0020"
+        return None, [schema_reason(path, "a label of visible characters (docs/decisions.md)",
+                                    f"a string with {problem}", value, hint)]
     return str(value), []
 
 

@@ -87,7 +87,7 @@ def source_excerpt(source: str | None, span: SourceSpan | None) -> str:
         return ""
     # lines as the parser counts them: only "\n" ends one (splitlines would also split at
     # U+2028, \x0c, ... and show a later line than the span's)
-    lines = source.split("\n")
+    lines = source.removeprefix("\ufeff").split("\n")
     if lines[-1] == "":  # the text after a final newline is no line
         lines.pop()
     if not 1 <= span.line <= len(lines):

@@ -77,6 +77,9 @@ def parse_text(text: str, filename: str = "<string>") -> Tree:
     """Parse `.reco` source into a Lark tree, or raise :class:`RecoSyntaxError`."""
     if not isinstance(text, str):
         raise TypeError(f"expected str source, found {type(text).__name__}")
+    # a leading byte-order mark is no character of the spec (as for files and descriptors);
+    # spans count from after it, and source_excerpt drops it the same way
+    text = text.removeprefix("\ufeff")
     if len(text.encode("utf-8", errors="replace")) > MAX_SOURCE_BYTES:
         span = SourceSpan(file=filename, line=1, column=1)
         raise RecoSyntaxError(

@@ -8,6 +8,7 @@ from collections.abc import Mapping
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
+from strategies import VALID_LABELS
 
 from recospec.descriptor.limits import FIELDS, MAX_BYTES, MAX_DEPTH, REQUIRED
 from recospec.descriptor.reading import Descriptor, read_descriptor, read_descriptor_lines
@@ -372,9 +373,8 @@ def test_random_json_values_never_raise(value):
     check_result(read_descriptor(dumps(value)))
 
 
-labels = st.text(min_size=1, max_size=12).filter(str.strip).filter(
-    lambda s: not any("\ud800" <= c <= "\udfff" for c in s)
-)
+# a valid label: non-blank, and none of the characters docs/decisions.md "Labels" refuses
+labels = VALID_LABELS
 valid_descriptors = st.fixed_dictionaries(
     {
         "failure": labels,

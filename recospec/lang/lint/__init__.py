@@ -11,6 +11,7 @@ from __future__ import annotations
 from recospec.lang import ir
 from recospec.lang.diagnostics import Diagnostic, sort_key
 from recospec.lang.lint import (
+    aliases,
     arity,
     at_trigger,
     components,
@@ -38,6 +39,7 @@ RULES = (
     names,
     reserved,
     duplicates,
+    aliases,
     components,
     stages,
     arity,
