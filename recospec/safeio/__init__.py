@@ -19,7 +19,8 @@ NaN or Infinity, no number that overflows a float (``1e400``, ``10**400``), no k
 random name, never through a symlink), fsynced, renamed over the target, and the folder fsynced.
 
 :func:`printable` makes a string safe for a terminal: control characters (ESC, CR, BEL, ...), C1
-controls and the bidirectional overrides become visible ``\\x1b`` / ``\\u202e`` escapes.
+controls, the bidirectional overrides and lone surrogates become visible ``\\x1b`` / ``\\u202e``
+escapes.
 docs/security.md says what is trusted and how each rule is enforced.
 """
 
@@ -342,10 +343,12 @@ def read_json(path: str | os.PathLike, *, limit: int, what: str, private: bool =
 
 # ---- showing ------------------------------------------------------------------------------------
 
-# C0 controls but tab and newline, DEL, C1 controls, and the invisible format characters that
-# reorder or hide text (bidi embeddings/overrides/isolates, zero-width marks, BOM)
+# C0 controls but tab and newline, DEL, C1 controls, the invisible format characters that
+# reorder or hide text (bidi embeddings/overrides/isolates, zero-width marks, BOM), and lone
+# surrogates (a "\ud800" escape in JSON, an undecodable byte in a file name): no terminal
+# shows them and UTF-8 cannot even encode them, so printing one raised UnicodeEncodeError
 _UNPRINTABLE = re.compile("[\x00-\x08\x0b-\x1f\x7f-\x9f\u061c\u200b-\u200f\u2028-\u202e"
-                          "\u2060-\u2069\ufeff\ufff9-\ufffb]")
+                          "\u2060-\u2069\ud800-\udfff\ufeff\ufff9-\ufffb]")
 
 
 def _escape(match: re.Match) -> str:

@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import ast
 import json
+import os
 from pathlib import Path
 
 import pytest
@@ -151,3 +152,16 @@ def test_no_command_prints_through_its_own_rich_console_or_escape():
                                                                      "rich.markup"):
                 offenders.append(f"{Path(path).relative_to(ROOT)}:{node.lineno}")
     assert offenders == []
+
+
+def test_lone_surrogates_are_shown_not_crashed_on(tmp_path, capsys):
+    """A "\\ud800" escape in a trace's JSON, an undecodable byte in a file name: UTF-8 cannot
+    encode either, so printing them raised UnicodeEncodeError (found by test_cli_fuzz.py)."""
+    trace = tmp_path / "trace.jsonl"
+    lines = TRACE_DESC.parent.joinpath("fallen_can_recovery.jsonl").read_text().splitlines()
+    trace.write_text("\n".join([lines[0].replace('"pos"', '"\\ud800": 1, "pos"', 1), *lines[1:]]))
+    code, out, err = cli(capsys, "eval", "-d", TRACE_DESC, "-t", trace)
+    assert code == 2 and "\\ud800" in err
+    odd_name = tmp_path / os.fsdecode(b"missing\xff.json")  # str with the surrogate \udcff
+    code, out, err = cli(capsys, "check", odd_name)
+    assert code == 2 and "\\udcff" in err
