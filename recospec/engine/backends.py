@@ -1,8 +1,12 @@
 """The two backends of one semantics: Python floats for single states, numpy for batches.
 
 Vectors are 3-tuples in both (of floats, or of arrays), so every arithmetic closure is shared
-and the batched result is bit-identical to the per-step one. Division, ``sqrt``, ``max`` and
-``min`` are defined so that both backends agree on zero, NaN and infinity (docs/compiler.md).
+and the batched result is bit-identical to the per-step one. Non-finite values follow one rule
+in every backend (docs/compiler.md, "Numbers"): IEEE 754 arithmetic, and a NaN operand makes
+every operation's result NaN (``max``, ``min`` and ``clip`` included; comparisons are false);
+only a denominator of magnitude below EPS and the ``sqrt`` of a negative number are replaced.
+Each operation is written out to give the same bits, signed zeros included, in Python floats,
+numpy and torch (engine/torch_backend.py): no library's own ``maximum`` decides a tie.
 """
 
 from __future__ import annotations
@@ -36,23 +40,23 @@ class _Scalar:
     @staticmethod
     @inline(f"({{0}} / {{1}} if {{1}} >= {EPS!r} or {{1}} <= {-EPS!r} else {{_div}}({{0}}, {{1}}))")
     def div(a, b):
-        if not (b >= EPS or b <= -EPS):
-            b = -EPS if b < 0 or math.isnan(b) else EPS
+        if -EPS < b < EPS:  # never true for NaN: a NaN denominator stays, a / NaN is NaN
+            b = EPS if b >= 0 else -EPS
         return a / b
 
     @staticmethod
-    @inline("({1} if {1} > {0} else {0})")  # max(a, b) exactly: b only when b > a
+    @inline("({0} if {0} >= {1} or {0} != {0} else {1})")
     def maximum(a, b):
-        return max(a, b)
+        return a if a >= b or a != a else b  # a on a tie (max(-0.0, 0.0) is -0.0), NaN wins
 
     @staticmethod
-    @inline("({1} if {1} < {0} else {0})")  # min(a, b) exactly: b only when b < a
+    @inline("({0} if {0} <= {1} or {0} != {0} else {1})")
     def minimum(a, b):
-        return min(a, b)
+        return a if a <= b or a != a else b
 
     @staticmethod
     def sqrt(x):
-        return math.sqrt(x) if x >= 0 else 0.0
+        return math.sqrt(x) if x >= 0 else 0.0 if x < 0 else x  # NaN stays NaN
 
     @staticmethod
     @inline("abs({0})")
@@ -113,22 +117,22 @@ class _Array:
     @staticmethod
     def div(a, b):
         b = np.asarray(b, dtype=np.float64)
-        ok = np.abs(b) >= EPS
-        safe = np.where(ok, b, np.where(b >= 0, EPS, -EPS))
-        return a / safe
+        small = np.abs(b) < EPS  # False for NaN, as in the scalar rule
+        return a / np.where(small, np.where(b >= 0, EPS, -EPS), b)
 
     @staticmethod
     def maximum(a, b):
-        return np.where(a >= b, a, b)
+        # spelled out, not np.maximum: that one returns b on a tie (max(-0.0, 0.0) is 0.0)
+        return np.where((a >= b) | np.isnan(a), a, b)
 
     @staticmethod
     def minimum(a, b):
-        return np.where(a <= b, a, b)
+        return np.where((a <= b) | np.isnan(a), a, b)
 
     @staticmethod
     def sqrt(x):
         x = np.asarray(x, dtype=np.float64)
-        return np.sqrt(np.where(x >= 0, x, 0.0))
+        return np.sqrt(np.where(x < 0, 0.0, x))
 
     @staticmethod
     def absolute(x):
@@ -162,6 +166,13 @@ class _Array:
             return np.where(np.isnan(y), 0.0, y)
         y[np.isnan(y)] = 0.0  # y is a new array
         return y
+
+    @staticmethod
+    def quiet():
+        """A context where numpy's floating-point warnings and errors are off: an infinity or
+        a NaN is a value here, as in Python floats, never a warning or (under ``np.seterr``
+        raise, or ``-W error``) an exception the scalar path would not raise."""
+        return np.errstate(all="ignore")
 
     # ---- arrays the reward keeps per row ----------------------------------------------------
     # ``like`` is a value of the batch (it says where new arrays live); numpy ignores it.

@@ -105,8 +105,8 @@ def _bi_clip(b: Grounder, e: ir.Call, names) -> Bound:
 
 def _bi_select(b: Grounder, e: ir.Call, names) -> Bound:
     c, x, y = (b._bind(a, names) for a in e.args)
-    if c.is_const and type(c.const) is bool:
-        return x if c.const else y
+    if c.is_const and c.type == "bool":  # a Python or a numpy bool: every backend folds it
+        return x if bool(c.const) else y
     ops = b.ops
     if x.type == "vector":
         op = lambda cc, p, q: tuple(ops.where(cc, p[i], q[i]) for i in range(3))

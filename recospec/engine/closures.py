@@ -84,11 +84,12 @@ class Grounder:
         op, ops = e.op, self.ops
         if op in ("and", "or"):
             fn = ops.land if op == "and" else ops.lor
-            if left.is_const and type(left.const) is bool:
-                # short-circuit on a constant: keeps static filters static
-                if op == "and" and not left.const:
+            if left.is_const and left.type == "bool":
+                # short-circuit on a constant (a Python or a numpy bool: every backend folds
+                # alike, so each reads the same keys): keeps static filters static
+                if op == "and" and not bool(left.const):
                     return _const(False, "bool")
-                if op == "or" and left.const:
+                if op == "or" and bool(left.const):
                     return _const(True, "bool")
             return self._fold(fn, "bool", [left, right])
         if op in ("==", "!=") and (left.type == "entity" or right.type == "entity"):

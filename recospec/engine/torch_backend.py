@@ -1,8 +1,8 @@
 """The array backend on torch tensors: the same closures over batches on any device.
 
-Every operation has the numpy backend's semantics (engine/backends.py, ``_Array``): the EPS
-division rule, NaN -> 0 and +-inf -> +-1e12 in ``sanitize``, ``maximum`` as ``a >= b ? a : b``,
-in float64. Results stay on the device of the state's tensors; nothing is copied to the host
+Every operation has the numpy backend's semantics (engine/backends.py, ``_Array``), in
+float64, to the same bits: the EPS division rule, NaN through every operation, ``maximum`` as
+``a >= b or a is NaN ? a : b``, NaN -> 0 and +-inf -> +-1e12 in ``sanitize``. Results stay on the device of the state's tensors; nothing is copied to the host
 per step. On the CPU, stages no row is in are skipped (``has``); on a GPU, ``has`` answers
 without a device sync, so stage tracking evaluates every stage's gate and completion and
 selects per row.
@@ -13,6 +13,7 @@ importing it (no state can hold a tensor before torch is imported).
 
 from __future__ import annotations
 
+import contextlib
 import math
 import sys
 from typing import Any
@@ -60,34 +61,45 @@ class _Torch:
         return x if x.dtype == f64 else x.to(f64)
 
     def div(self, a, b):
+        # Both operands as tensors on one device: torch divides a number by a tensor as
+        # ``reciprocal(b) * a`` (rounded twice), and its GPU kernel may turn a division by a
+        # host number into a multiplication; a tensor by a tensor is IEEE division, the bits
+        # Python and numpy give.
         if not is_tensor(b):
             if not is_tensor(a):
                 return _plain(ARRAY.div(a, b))
             b = float(b)
-            if not (b >= EPS or b <= -EPS):  # the numpy rule: |b| < EPS or NaN -> +-EPS
+            if -EPS < b < EPS:  # the numpy rule: |b| < EPS -> +-EPS, NaN stays NaN
                 b = EPS if b >= 0 else -EPS
-            return a / b
+            a = self._f64(a)
+            return a / a.new_full((), b)
         torch = _torch()
         b = self._f64(b)
-        eps = torch.full_like(b, EPS).where(b >= 0, -EPS)  # +EPS where b >= 0, else -EPS (NaN)
-        return a / torch.where(b.abs() >= EPS, b, eps)
+        eps = torch.full_like(b, EPS).where(b >= 0, -EPS)  # +EPS where b >= 0 (-0.0 too)
+        if not is_tensor(a):
+            a = b.new_full((), float(a))
+        return a / torch.where(b.abs() < EPS, eps, b)
 
     def maximum(self, a, b):
         if not (is_tensor(a) or is_tensor(b)):
             return _plain(ARRAY.maximum(a, b))
-        return self.where(a >= b, a, b)
+        return self.where((a >= b) | _isnan(a), a, b)  # not torch.maximum: a tie gives a
 
     def minimum(self, a, b):
         if not (is_tensor(a) or is_tensor(b)):
             return _plain(ARRAY.minimum(a, b))
-        return self.where(a <= b, a, b)
+        return self.where((a <= b) | _isnan(a), a, b)
 
     def sqrt(self, x):
         if not is_tensor(x):
             return _plain(ARRAY.sqrt(x))
         torch = _torch()
-        x = self._f64(x)
-        return torch.sqrt(torch.where(x >= 0, x, 0.0))
+        x = torch.where(x < 0, 0.0, self._f64(x))
+        if x.device.type == "cpu":
+            # torch's float64 sqrt on the CPU (vectorized through MKL, from 32 elements) is
+            # within an ulp, not correctly rounded; numpy's is, the bits Python's math.sqrt gives
+            return torch.as_tensor(ARRAY.sqrt(x.detach().numpy()))
+        return torch.sqrt(x)  # CUDA's double sqrt is IEEE round-to-nearest
 
     @staticmethod
     def absolute(x):
@@ -125,6 +137,11 @@ class _Torch:
             return _plain(ARRAY.sanitize(x))
         # clipped to [-BIG, BIG] (NaN stays NaN, +-inf -> +-BIG), then NaN -> 0 in place
         return self._f64(x).clamp(-BIG, BIG).nan_to_num_(nan=0.0)
+
+    @staticmethod
+    def quiet():
+        """torch never warns on an infinity or a NaN: nothing to silence (numpy's ``quiet``)."""
+        return contextlib.nullcontext()
 
     # ---- arrays the reward keeps per row (``like``: a tensor of the batch, for its device) ---
 
@@ -274,6 +291,10 @@ class _Torch:
         rows = self.index(rows, old)
         out[rows] = new[rows].to(out.dtype)
         return out
+
+
+def _isnan(x):
+    return x.isnan() if is_tensor(x) else math.isnan(x)
 
 
 def _dtype_of(value):

@@ -33,6 +33,11 @@ def evaluate(reward: CompiledReward, state, action, next_state, cached=None):
 
     ``cached`` is (view, potentials) of ``state`` from the previous step (one group only).
     """
+    with reward._xp.quiet():  # non-finite values are values, as on the scalar path
+        return _evaluate(reward, state, action, next_state, cached)
+
+
+def _evaluate(reward: CompiledReward, state, action, next_state, cached):
     xp, like = reward._xp, reward._device
     n = batch_len(state)
     potential = reward.variant == "potential"
@@ -124,7 +129,8 @@ def _shares(xp, bundle: Bundle, u, gates, phis, size: int, like) -> list:
     for o in on:
         count = count + o
     safe = xp.pmax(count, 1.0)
-    return [xp.where(o, xp.pmin(xp.pmax(g * phi, 0.0), 1.0) / safe, 0.0)
+    # clipped as the builtin clip is, the scalar path's rule to the bit (-0.0 stays -0.0)
+    return [xp.where(o, xp.minimum(xp.maximum(g * phi, 0.0), 1.0) / safe, 0.0)
             for o, g, phi in zip(on, gates, phis)]
 
 

@@ -176,40 +176,45 @@ class CompiledReward:
             self._groups = [(None, bundle)]
         else:
             xp = self._xp = self._array_backend(trigger_state)
-            rows: dict[tuple, list[int]] = {}
-            if not self.plan.deferred and self._state_filtered:
-                self._check_filters_batched(trigger_state)  # vectorized: one pass for N rows
-                rows[tuple(sorted(self._fixed.items()))] = []
-            elif self.plan.deferred:
-                host = to_host(trigger_state)  # one copy of a device batch, then rows
-                for i in range(batch_len(host)):
-                    assignment = self._resolve(state_row(host, i))
-                    rows.setdefault(tuple(sorted(assignment.items())), []).append(i)
-            else:
-                rows[tuple(sorted(self._fixed.items()))] = []
-            self._groups = []
-            n = batch_len(trigger_state)
-            like = self._device
-            self._u = xp.stages(n, u0, like)
-            for key, idx in rows.items():
-                bundle = self._bundle(dict(key), xp)
-                index = xp.index(idx, like)
-                sub = trigger_state if len(rows) == 1 else take_rows(trigger_state, index)
-                bundle.measure(sub, batched=True, device=like)
-                size = n if len(rows) == 1 else len(idx)
-                view = make_view(sub, bundle.keys, True, xp, like)
-                start = bundle.start(view, u0, size, like)
-                if len(rows) == 1:
-                    self._u = start
-                else:
-                    self._u[index] = start
-                self._groups.append((None if len(rows) == 1 else index, bundle))
+            with xp.quiet():  # non-finite values are values, as on the scalar path
+                self._install_batch(trigger_state, xp, u0)
         self._batched = batched
         self._trigger = trigger_state if batched else None
         self._stream = trigger_state
         if not keep_history:
             self.penalties.reset()
         self._ready = True
+
+    def _install_batch(self, trigger_state: Mapping, xp, u0: int) -> None:
+        """Settle, measure and start every group of rows of a batched trigger."""
+        rows: dict[tuple, list[int]] = {}
+        if not self.plan.deferred and self._state_filtered:
+            self._check_filters_batched(trigger_state)  # vectorized: one pass for N rows
+            rows[tuple(sorted(self._fixed.items()))] = []
+        elif self.plan.deferred:
+            host = to_host(trigger_state)  # one copy of a device batch, then rows
+            for i in range(batch_len(host)):
+                assignment = self._resolve(state_row(host, i))
+                rows.setdefault(tuple(sorted(assignment.items())), []).append(i)
+        else:
+            rows[tuple(sorted(self._fixed.items()))] = []
+        self._groups = []
+        n = batch_len(trigger_state)
+        like = self._device
+        self._u = xp.stages(n, u0, like)
+        for key, idx in rows.items():
+            bundle = self._bundle(dict(key), xp)
+            index = xp.index(idx, like)
+            sub = trigger_state if len(rows) == 1 else take_rows(trigger_state, index)
+            bundle.measure(sub, batched=True, device=like)
+            size = n if len(rows) == 1 else len(idx)
+            view = make_view(sub, bundle.keys, True, xp, like)
+            start = bundle.start(view, u0, size, like)
+            if len(rows) == 1:
+                self._u = start
+            else:
+                self._u[index] = start
+            self._groups.append((None if len(rows) == 1 else index, bundle))
 
     def _array_backend(self, state: Mapping):
         """The batched backend: from the trigger state's values (``backend="auto"``) or as

@@ -74,5 +74,6 @@ def shares(bundle: Bundle, u: int, gates, phis) -> list:
         return [0.0] * len(phis)
     on = [not (t.gates and t.gates[u] is OFF) for t in bundle.terms]
     count = sum(on)
-    return [min(max(g * phi, 0.0), 1.0) / count if o else 0.0
+    up, down = SCALAR.maximum, SCALAR.minimum  # the builtin clip's rule, as a batch clips
+    return [down(up(g * phi, 0.0), 1.0) / count if o else 0.0
             for o, g, phi in zip(on, gates, phis)]

@@ -1,4 +1,4 @@
-"""The torch backend equals the numpy backend (float64, within 1e-6) on random batches.
+"""The torch backend equals the numpy backend (float64, bit for bit) on random batches.
 
 Every accepted example descriptor of the three paper tasks, in M3, M4 and the potential
 variant, is reset on a random batched trigger and stepped on random batches whose values
@@ -55,9 +55,12 @@ def host(x):
 
 
 def assert_same(a, b, what: str) -> None:
+    """The same bits (NaN where NaN, the sign of a zero): float64 on the CPU is exact."""
     assert isinstance(b, torch.Tensor), f"{what}: expected a tensor from the torch backend"
-    np.testing.assert_allclose(host(b), host(a), rtol=1e-6, atol=1e-6, equal_nan=True,
-                               err_msg=what)
+    x, y = host(b), np.broadcast_to(host(a), host(b).shape)
+    np.testing.assert_array_equal(x, y, err_msg=what)  # NaN equals NaN here
+    numbers = ~np.isnan(x)
+    np.testing.assert_array_equal(np.signbit(x[numbers]), np.signbit(y[numbers]), err_msg=what)
 
 
 def assert_outputs_equal(x, y) -> None:
