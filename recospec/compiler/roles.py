@@ -27,6 +27,7 @@ from recospec.engine.closures import Grounder
 from recospec.engine.state import make_view
 from recospec.lang import ir
 from recospec.lang.analysis import reads_state
+from recospec.lang.lint.walk import nodes
 from recospec.lang.memo import by_identity
 
 MAX_ASSIGNMENTS = 10_000
@@ -69,9 +70,17 @@ def split_and(expr: ir.Expr | None) -> list[ir.Expr]:
 
 @by_identity(maxsize=4096)
 def _conjuncts(expr: ir.Expr) -> tuple[ir.Expr, ...]:
-    if isinstance(expr, ir.Binary) and expr.op == "and":
-        return _conjuncts(expr.left) + _conjuncts(expr.right)
-    return (expr,)
+    """The operands of a tree of ``and``, in source order; a loop, so a filter of thousands of
+    conjuncts (a left-deep tree as deep as it is long) never exhausts the stack."""
+    out: list[ir.Expr] = []
+    stack = [expr]
+    while stack:
+        node = stack.pop()
+        if isinstance(node, ir.Binary) and node.op == "and":
+            stack += (node.right, node.left)
+        else:
+            out.append(node)
+    return tuple(out)
 
 
 @by_identity(maxsize=4096)
@@ -90,18 +99,9 @@ def _static_verdicts(spec: ir.Spec, task: ir.TaskDecl) -> dict:
 
 def _refs(expr: ir.Expr | None) -> set[str]:
     """Every plain name referenced in an expression (roles among them)."""
-    out: set[str] = set()
-
-    def walk(e):
-        if e is None:
-            return
-        if isinstance(e, ir.Ref):
-            out.add(e.name)
-        for child in ir.children(e):
-            walk(child)
-
-    walk(expr)
-    return out
+    if expr is None:
+        return set()
+    return {e.name for e in nodes(expr) if isinstance(e, ir.Ref)}
 
 
 @by_identity()

@@ -17,9 +17,13 @@ class GroundingError(RecoError):
     """An expression could not be grounded to concrete entities (a spec/binding mismatch)."""
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class Bound:
-    """A bound expression: its closure, result type, what it reads, and its value if constant."""
+    """A bound expression: its closure, result type, what it reads, and its value if constant.
+
+    Compared and hashed by identity (``eq=False``): a field-wise ``==`` would walk the parts,
+    as deep as the expression, and two closures are never the same value anyway.
+    """
 
     fn: Fn
     type: str  # "number" | "bool" | "vector" | "entity"
@@ -30,9 +34,11 @@ class Bound:
     triggers: tuple[TriggerSlot, ...] = ()
     latches: tuple[LatchSlot, ...] = ()
     # how it was built, for engine/fuse.py: ``op`` applied to ``parts``, a state ``key`` read,
-    # or the value of an ``at_trigger`` slot / a ``latched`` memory (of ``parts[0]``)
+    # the value of an ``at_trigger`` slot / a ``latched`` memory (of ``parts[0]``), or a left
+    # fold: ``chain[i]`` applied in turn to the value so far and ``parts[i + 1]`` (chains.py)
     op: Callable | None = None
     parts: tuple[Bound, ...] = ()
+    chain: tuple[Callable, ...] = ()
     key: Any = None
     trigger: TriggerSlot | None = None
     latch: LatchSlot | None = None

@@ -11,6 +11,7 @@ from collections.abc import Callable
 from typing import TYPE_CHECKING
 
 from recospec.engine.bound import Bound, GroundingError, LatchSlot, TriggerSlot, inline
+from recospec.engine.chains import LeftFold
 from recospec.errors import StateError
 from recospec.lang import ir
 from recospec.lang.builtins import BUILTINS
@@ -89,10 +90,10 @@ def _bi_extremum(name: str):
     def builtin(b: Grounder, e: ir.Call, names) -> Bound:
         fn = getattr(b.ops, name)
         parts = [b._number(a, names) for a in e.args]
-        result = parts[0]
+        fold = LeftFold(parts[0])  # max(a, b, c) is max(max(a, b), c), one node however long
         for p in parts[1:]:
-            result = b._fold(fn, "number", [result, p])
-        return result
+            fold.push(lambda left, _p=p: b._fold(fn, "number", [left, _p]))
+        return fold.bound()
 
     return builtin
 

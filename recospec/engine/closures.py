@@ -10,13 +10,16 @@ backends of engine/backends.py.
 from __future__ import annotations
 
 from collections.abc import Callable, Mapping
+from contextlib import contextmanager
 
 from recospec.engine.backends import SCALAR
 from recospec.engine.bound import Bound, Fn, GroundingError, _const, inline
 from recospec.engine.builtins import IMPLEMENTATIONS
+from recospec.engine.chains import LeftFold
 from recospec.engine.entities import task_entities
 from recospec.engine.requirements import NO_REQUIREMENTS, Key, Requirements
 from recospec.lang import ir
+from recospec.lang.nesting import MAX_NESTING
 
 
 class Grounder:
@@ -33,14 +36,16 @@ class Grounder:
     # ---- entry points ---------------------------------------------------------------
 
     def bind(self, expr: ir.Expr, names: Mapping[str, str] | None = None) -> Bound:
-        return self._bind(expr, dict(names or {}))
+        with _depth_guard():
+            return self._bind(expr, dict(names or {}))
 
     def bind_call(self, func: str, args: tuple[str, ...]) -> Bound:
         """A component/gate/def applied to concrete entity names (used for term potentials)."""
         decl = self.spec.functions.get(func)
         if decl is None:
             raise GroundingError(f"expected a component, gate or def named '{func}', found none")
-        return self._inline(decl, args)
+        with _depth_guard():
+            return self._inline(decl, args)
 
     # ---- dispatch -------------------------------------------------------------------
 
@@ -80,8 +85,22 @@ class Grounder:
         return self._fold(_neg, "number", [x])
 
     def _b_binary(self, e: ir.Binary, names) -> Bound:
-        left, right = self._bind(e.left, names), self._bind(e.right, names)
-        op, ops = e.op, self.ops
+        # ``a + b + c ...`` lowers to a left-deep tree as long as the chain: walk its left spine
+        # in a loop and fold it into one chain node (chains.py), so no length exhausts the stack
+        spine: list[ir.Binary] = []
+        node: ir.Expr = e
+        while isinstance(node, ir.Binary):
+            spine.append(node)
+            node = node.left
+        fold = LeftFold(self._bind(node, names))
+        for b in reversed(spine):
+            right = self._bind(b.right, names)
+            fold.push(lambda left, _op=b.op, _r=right: self._combine(_op, left, _r))
+        return fold.bound()
+
+    def _combine(self, op: str, left: Bound, right: Bound) -> Bound:
+        """``left op right``, grounded (both operands already are)."""
+        ops = self.ops
         if op in ("and", "or"):
             fn = ops.land if op == "and" else ops.lor
             if left.is_const and left.type == "bool":
@@ -125,16 +144,16 @@ class Grounder:
         parts = [self._bind(e.body, {**names, e.var: inst}) for inst in instances]
         ops = self.ops
         if e.quant in ("all", "any"):
-            fn = ops.land if e.quant == "all" else ops.lor
-            result = _const(e.quant == "all", "bool")
-            for p in parts:
-                result = self._fold(fn, "bool", [result, p])
-            return result
-        result = _const(0.0, "number")
+            fn, type_ = (ops.land if e.quant == "all" else ops.lor), "bool"
+            fold = LeftFold(_const(e.quant == "all", "bool"))
+        else:
+            fn, type_ = _ARITH["+"], "number"
+            fold = LeftFold(_const(0.0, "number"))
+            if e.quant == "count":
+                parts = [self._fold(ops.to_float, "number", [p]) for p in parts]
         for p in parts:
-            term = self._fold(ops.to_float, "number", [p]) if e.quant == "count" else p
-            result = self._fold(_ARITH["+"], "number", [result, term])
-        return result
+            fold.push(lambda left, _p=p: self._fold(fn, type_, [left, _p]))
+        return fold.bound()
 
     def _b_call(self, e: ir.Call, names) -> Bound:
         f = e.func
@@ -223,6 +242,20 @@ class Grounder:
     def _read(self, key: Key, type_: str) -> Bound:
         return Bound(fn=lambda v, _k=key: v[_k], type=type_, reads=Requirements(frozenset([key])),
                      key=key)
+
+
+@contextmanager
+def _depth_guard():
+    """Grounding recurses once per level of nesting; the lint rule ``nesting-too-deep`` keeps
+    every spec that lints clean far from Python's limit (lang/nesting.py). An IR built by hand
+    past it gets our error, not a RecursionError."""
+    try:
+        yield
+    except RecursionError:
+        raise GroundingError(
+            f"expected an expression nested at most {MAX_NESTING} levels deep (calls inlined), "
+            "found one nested too deeply to ground; run `recospec lint` on the spec"
+        ) from None
 
 
 # The operations below are shared by both backends (Python operators on floats or arrays);

@@ -87,6 +87,10 @@ class _Writer:
         elif b.latch is not None and len(b.parts) == 1:
             now = self.emit(b.parts[0])
             out = self.local(f"_latched({self.name(b.latch, 'L')}, {now})")
+        elif b.chain:  # a left fold (chains.py): one line per step, no recursion per step
+            out = self.emit(b.parts[0])
+            for op, part in zip(b.chain, b.parts[1:]):
+                out = self.apply(op, [out, self.emit(part)])
         elif b.op is not None and b.parts:
             out = self.apply(b.op, [self.emit(p) for p in b.parts])
         else:

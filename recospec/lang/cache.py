@@ -39,7 +39,7 @@ from recospec.lang.shipped import grammar_path
 _PACKAGE = Path(__file__).resolve().parent
 # the modules whose code decides what a spec lowers and checks to
 _FRONT_END = ("ir.py", "lower.py", "lower_expr.py", "lower_start.py", "parser.py", "diagnostics.py", "typesys.py",
-              "labels.py", "shipped.py", "loader.py", "cache.py")
+              "labels.py", "shipped.py", "loader.py", "cache.py", "nesting.py")
 
 MAX_ENTRY_BYTES = 16 * 1024 * 1024
 DEFAULT_MAX_BYTES = 64 * 1024 * 1024

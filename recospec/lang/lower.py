@@ -17,6 +17,7 @@ from recospec.lang import ir
 from recospec.lang.diagnostics import Diagnostic, SourceSpan
 from recospec.lang.lower_expr import ExprLowerer, decode_string
 from recospec.lang.lower_start import lower_start
+from recospec.lang.nesting import syntax_too_deep
 from recospec.lang.parser import parse_text
 
 
@@ -30,16 +31,22 @@ def parse_module(text: str, filename: str = "<string>") -> tuple[ir.Module, list
     try:
         return lower_module(tree, filename)
     except RecursionError:
-        raise RecoSyntaxError(
-            Diagnostic(
-                code="syntax-too-deep",
-                level="error",
-                message="expected an expression of reasonable depth, found one nested too deeply",
-                span=SourceSpan(file=filename, line=1, column=1),
-                hint="split the expression with a def",
-            ),
-            text,
-        ) from None
+        line, column = _deepest(tree)
+        raise RecoSyntaxError(syntax_too_deep(filename, line, column), text) from None
+
+
+def _deepest(tree: Tree) -> tuple[int, int]:
+    """Where the syntax tree nests deepest (line, column of its first token there): the place
+    a "too deep" diagnostic points at. A loop: the tree is too deep for recursion."""
+    best, where = -1, (1, 1)
+    stack: list[tuple[Any, int]] = [(tree, 0)]
+    while stack:
+        node, level = stack.pop()
+        if isinstance(node, Tree):
+            stack.extend((c, level + 1) for c in reversed(node.children))
+        elif level > best and getattr(node, "line", None):
+            best, where = level, (node.line, node.column)
+    return where
 
 
 MAX_CLASS_INSTANCES = 1000

@@ -15,6 +15,7 @@ from lark.exceptions import UnexpectedCharacters, UnexpectedEOF, UnexpectedInput
 
 from recospec.errors import RecoSyntaxError
 from recospec.lang.diagnostics import Diagnostic, Note, SourceSpan
+from recospec.lang.nesting import syntax_too_deep
 from recospec.lang.shipped import grammar_path
 from recospec.lang.sources import MAX_SOURCE_BYTES, read_source  # noqa: F401  (re-exported)
 
@@ -106,16 +107,7 @@ def parse_text(text: str, filename: str = "<string>") -> Tree:
     except UnexpectedInput as exc:
         raise RecoSyntaxError(_diagnostic_for(exc, text, filename), text) from None
     except RecursionError:
-        raise RecoSyntaxError(
-            Diagnostic(
-                code="syntax-too-deep",
-                level="error",
-                message="expected an expression of reasonable depth, found one nested too deeply",
-                span=SourceSpan(file=filename, line=1, column=1),
-                hint="split the expression with a def",
-            ),
-            text,
-        ) from None
+        raise RecoSyntaxError(syntax_too_deep(filename), text) from None
 
 
 def _describe_terminal(name: str) -> str:

@@ -18,6 +18,8 @@ from recospec.lang.lint.report import did_you_mean, error, ordinal
 from recospec.lang.lint.scopes import Scope, Symbol
 from recospec.lang.lint.sites import expression_sites
 from recospec.lang.memo import by_identity
+from recospec.lang.nesting import HINT as NESTING_HINT
+from recospec.lang.nesting import MAX_NESTING
 from recospec.lang.typesys import (
     ANY_ENTITY,
     BOOL,
@@ -64,9 +66,10 @@ class ExprChecker(CallChecks):
             return [
                 error(
                     "expression-too-deep",
-                    "expected an expression of reasonable depth, found one nested too deeply",
+                    f"expected an expression nested at most {MAX_NESTING} levels deep, found "
+                    "one nested too deeply to check",
                     expr,
-                    "split it with a def",
+                    NESTING_HINT,
                 )
             ]
         if not accepts(expected, found):
