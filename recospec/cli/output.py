@@ -47,3 +47,18 @@ def console(*, stderr: bool = False, soft_wrap: bool = True):
 def echo(text: Any = "", *, err: bool = False, end: str = "\n", flush: bool = False) -> None:
     """``print(shown(text))`` to stdout, or stderr with ``err``."""
     print(printable(text), end=end, file=sys.stderr if err else sys.stdout, flush=flush)
+
+
+def print_lines(console, lines: list) -> None:
+    """Print report lines already escaped by :func:`shown`; a ``(style, word, rest)`` tuple is a
+    verdict line whose first word is styled. Through rich on a terminal; elsewhere (a file, a
+    pipe) written as the plain text rich would have printed there, since rendering markup was
+    most of a large ``check``'s time for output nobody sees styled (issue 14, class 11)."""
+    if console.is_terminal:
+        from rich.markup import escape
+
+        console.print("\n".join(f"[{ln[0]}]{ln[1]}[/] {escape(ln[2])}" if isinstance(ln, tuple)
+                                else escape(ln) for ln in lines))
+    else:
+        console.file.write("".join((f"{ln[1]} {ln[2]}" if isinstance(ln, tuple) else ln) + "\n"
+                                   for ln in lines))

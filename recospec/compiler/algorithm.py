@@ -14,17 +14,23 @@ from dataclasses import dataclass
 from typing import Any, Literal
 
 from recospec.compiler.fingerprint import plan_fingerprint
+from recospec.compiler.hints import closest_entities, role_hint
 from recospec.compiler.plan import CheckResult, Plan, StageGate, TermPlan, check_gamma
 from recospec.compiler.roles import RoleResult, RoleSolver
 from recospec.compiler.stages import completion_roles, stage_gates, tracked_stages
 from recospec.compiler.vocabulary import Vocabulary, vocabulary
 from recospec.descriptor.reading import Descriptor, read_partial
-from recospec.descriptor.rejection import Reason, Rejection
+from recospec.descriptor.rejection import (
+    MAX_REASONS_PER_CODE,
+    Reason,
+    Rejection,
+    dedupe_reasons,
+    with_unlisted,
+)
 from recospec.engine.closures import Grounder
 from recospec.errors import UsageError
 from recospec.lang import ir
 from recospec.lang.labels import normalize_label
-from recospec.lang.memo import by_first_identity
 
 Variant = Literal["M2", "M3", "M4", "potential"]
 VARIANTS: tuple[str, ...] = ("M2", "M3", "M4", "potential")
@@ -48,13 +54,20 @@ def check(
     Roles whose filters read the simulator state stay deferred here: settling them on a trigger
     state is the reward's business (:func:`recospec.reward.settle.settle`).
     """
-    if variant not in VARIANTS:
-        raise UsageError(f"expected a variant in {', '.join(VARIANTS)}, found {variant!r}")
-    gamma = check_gamma(gamma)
     if isinstance(descriptor, Descriptor):
         desc, reasons, valid = descriptor, [], {}
     else:
         desc, reasons, valid = read_partial(descriptor)
+    return check_read(spec, desc, reasons, valid, variant=variant, gamma=gamma)
+
+
+def check_read(spec: ir.Spec, desc: Descriptor | None, reasons: list[Reason], valid: dict,
+               *, variant: str = "M4", gamma: float = 0.99) -> CheckResult:
+    """:func:`check` on what :func:`recospec.descriptor.reading.read_partial` made of a
+    descriptor (a caller that read it already need not read a megabyte twice)."""
+    if variant not in VARIANTS:
+        raise UsageError(f"expected a variant in {', '.join(VARIANTS)}, found {variant!r}")
+    gamma = check_gamma(gamma)
     if desc is None:
         if valid and all(r.code == "schema" for r in reasons):
             # go on with the fields that are fine, so every reason is reported at once
@@ -85,15 +98,28 @@ class _Compilation:
         self.gamma = gamma
         self.reasons: list[Reason] = []
         self.notes: list[str] = []
+        self.listed: dict[str, int] = {}  # reasons of each code in self.reasons
+        self.unlisted: dict[str, list[str]] = {}  # code -> fields past MAX_REASONS_PER_CODE
+
+    def room(self, code: str) -> bool:
+        """Whether another reason of ``code`` is listed (past the cap it is only counted)."""
+        return self.listed.get(code, 0) < MAX_REASONS_PER_CODE
 
     def reject(self, code: str, field: str, value: Any, message: str, hint: str | None = None):
+        if not self.room(code):
+            self.unlisted.setdefault(code, []).append(field)
+            return
+        self.listed[code] = self.listed.get(code, 0) + 1
         self.reasons.append(Reason(code=code, field=field, value=value, message=message, hint=hint))
+
+    def rejection(self, task: str | None = None) -> Rejection:
+        return Rejection(reasons=with_unlisted(self.reasons, self.unlisted), task=task)
 
     def run(self) -> CheckResult:
         task = self.find_task()
         if task is None:
             desc = self.desc if isinstance(self.desc, Descriptor) else None
-            return CheckResult(None, Rejection(reasons=tuple(self.reasons)), desc)
+            return CheckResult(None, self.rejection(), desc)
         vocab = vocabulary(task)
         d = self.desc
         failure = self.find_failure(task, vocab) if d.failure is not None else None
@@ -115,7 +141,7 @@ class _Compilation:
             stages, completions, pays = self.stage_machine(failure, stage)
         if self.reasons or not complete:
             desc = self.desc if complete else None
-            return CheckResult(None, Rejection(reasons=tuple(self.reasons), task=task.name), desc)
+            return CheckResult(None, self.rejection(task.name), desc)
         plan = Plan(
             task=task.name,
             failure=failure.name,
@@ -245,7 +271,7 @@ class _Compilation:
                 self.reject(
                     "unresolved_entity", f"$.entities[{i}]", label,
                     f"expected an entity of task '{task.name}', found {label!r}",
-                    _closest_hint(label, vocab),
+                    closest_entities(vocab, label) if self.room("unresolved_entity") else None,
                 )
                 continue
             labels[label] = found
@@ -326,7 +352,7 @@ class _Compilation:
             self.check_roles(failure, roles, list(completing), users, reported)
         terms.sort(key=lambda t: t.index)  # stable: task-level terms keep their order
         # a role reported twice (used by two components) is one reason
-        self.reasons = _dedupe_reasons(self.reasons)
+        self.reasons = dedupe_reasons(self.reasons)
         if not terms and (not wanted or self.variant == "M2"):
             self.reject(
                 "empty_reward", "$.reward_mask", list(self.desc.reward_mask),
@@ -368,7 +394,7 @@ class _Compilation:
                     "missing_role", "$.entities", list(self.desc.entities),
                     f"expected the pool to fill role '{name}' (needed by {needed_by}), "
                     f"found {r.reason if r else 'no such role declared'}",
-                    _role_hint(failure, name, r),
+                    role_hint(failure, name, r),
                 )
         return ok_all
 
@@ -390,50 +416,9 @@ def task_level_terms(task: ir.TaskDecl, comp: str, index: int) -> list[TermPlan]
     ]
 
 
-def _dedupe_reasons(reasons: list[Reason]) -> list[Reason]:
-    seen, out = set(), []
-    for r in reasons:
-        key = (r.code, r.field, r.message)
-        if key not in seen:
-            seen.add(key)
-            out.append(r)
-    return out
-
-
 def _blocked_by_other_role(r: RoleResult, reported: set[str]) -> bool:
     """An unfilled role whose only problem is an unfilled role already reported."""
     return bool(r.blocked_by) and set(r.blocked_by) <= reported
-
-
-def _closest_hint(label: str, vocab: Vocabulary) -> str:
-    """The did-you-mean hint for an unresolved label (remembered per vocabulary and label)."""
-    return _closest(vocab, label)
-
-
-@by_first_identity(maxsize=4096)
-def _closest(vocab: Vocabulary, label: str) -> str:
-    import difflib
-
-    close = difflib.get_close_matches(normalize_label(label), list(vocab.entities), n=3, cutoff=0.6)
-    if close:
-        return "did you mean " + " or ".join(repr(c) for c in close) + "? (aliases are matched exactly)"
-    return "use an entity name or alias declared in the task"
-
-
-def _role_hint(failure: ir.FailureDecl, role_name: str, result: RoleResult | None = None) -> str:
-    role = failure.role(role_name)
-    if role is None:
-        return "the failure's binding names a role it does not declare"
-    kinds = " | ".join(k.name for k in role.kinds)
-    src = f" ({role.source.name})" if role.source else ""
-    cause = result.cause if result is not None else None
-    if cause == "filtered":
-        from recospec.lang.fmt.expr import expr as fmt
-
-        return f"add the entity that satisfies `{fmt(role.where)}` to the descriptor's entities"
-    if cause == "taken":
-        return f"add another entity of kind {kinds}{src}: the ones given fill other roles"
-    return f"add an entity of kind {kinds}{src} to the descriptor's entities"
 
 
 # ---- fingerprint and formula ------------------------------------------------------------------

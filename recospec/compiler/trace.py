@@ -11,6 +11,7 @@ from typing import Any
 
 from recospec.compiler.plan import CheckResult, Plan, entity_of, formula
 from recospec.lang.analysis import reads_state
+from recospec.lang.memo import by_identity
 
 
 def _show_entities(value) -> str:
@@ -95,7 +96,9 @@ def _state_filtered(failure, name: str, spec) -> bool:
     return decl is not None and decl.where is not None and reads_state(spec, decl.where)
 
 
+@by_identity(maxsize=4096)
 def _expr(e) -> str:
+    """An IR expression's text, once per node (gates and completions repeat on every line)."""
     from recospec.lang.fmt.expr import expr as fmt
 
     return fmt(e)

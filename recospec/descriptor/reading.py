@@ -50,7 +50,7 @@ from recospec.descriptor.reasons import (
     schema_reason,
     unknown_key,
 )
-from recospec.descriptor.rejection import Reason
+from recospec.descriptor.rejection import MAX_REASONS_PER_CODE, Reason, more_reasons
 from recospec.lang.labels import label_problem
 
 Label = Annotated[StrictStr, Field(min_length=1, pattern=r"\S")]
@@ -79,7 +79,8 @@ class DescriptorRecord(NamedTuple):
     line: int | None
     descriptor: Descriptor | None
     reasons: list[Reason]
-    raw: Any = None  # the text this record was read from (the compiler re-reads it for every reason)
+    raw: Any = None  # the text this record was read from
+    valid: dict | None = None  # with schema reasons: the fields valid on their own (read_partial)
 
 
 # ---- reading ------------------------------------------------------------------------------------
@@ -134,20 +135,32 @@ def read_descriptor_lines(data: bytes | str) -> list[DescriptorRecord]:
     complete object, so a broken one is reported as one document, not line by line.
     """
     if not isinstance(data, (bytes, bytearray, memoryview, str)):
-        return [DescriptorRecord(None, *read_descriptor(data), data)]
+        return [_record(None, data)]
     text_like = bytes(data) if not isinstance(data, str) else data
     whole_fits = input_size(text_like) <= MAX_BYTES
     if whole_fits:
-        descriptor, reasons = read_descriptor(text_like)
-        if not reasons or reasons[0].code != "invalid_json":
-            return [DescriptorRecord(None, descriptor, reasons, text_like)]
+        whole = _record(None, text_like)
+        if not whole.reasons or whole.reasons[0].code != "invalid_json":
+            return [whole]
     lines = _split_lines(text_like)
     numbered = [(i, line) for i, line in enumerate(lines, 1) if line.strip()]
     if len(numbered) >= 2 and _is_json_object(numbered[0][1]):
-        return [DescriptorRecord(i, *read_descriptor(line), line) for i, line in numbered]
+        read: dict = {}  # a line repeated (VLM replies often are) is read once
+        return [_record(i, line, read) for i, line in numbered]
     if whole_fits:
-        return [DescriptorRecord(None, descriptor, reasons, text_like)]
+        return [whole]
     return [DescriptorRecord(None, *read_descriptor(text_like), None)]
+
+
+def _record(line: int | None, data: Any, memo: dict | None = None) -> DescriptorRecord:
+    """``data`` read (:func:`read_partial`, once per text with ``memo``) as a record."""
+    if memo is not None and data in memo:
+        desc, reasons, valid = memo[data]
+    else:
+        desc, reasons, valid = read_partial(data)
+        if memo is not None:
+            memo[data] = desc, reasons, valid
+    return DescriptorRecord(line, desc, reasons, data, valid if reasons else None)
 
 
 def _split_lines(data: bytes | str) -> list:
@@ -189,11 +202,18 @@ def _validate_fields(obj: Mapping) -> tuple[Descriptor | None, list[Reason], dic
             )
         )
     fields: dict[str, Any] = {}
+    unlisted: list[str] = []  # unknown keys past MAX_REASONS_PER_CODE: counted, no hint searched
+    listed = 0
     for key, value in items:
         if isinstance(key, str) and key in FIELDS:
             fields[key] = value
-        else:
+        elif listed < MAX_REASONS_PER_CODE:
             reasons.append(unknown_key(key, value))
+            listed += 1
+        else:
+            unlisted.append(key_path(key))
+    if unlisted:
+        reasons.append(more_reasons("schema", unlisted))
     clean: dict[str, Any] = {}
     for name in FIELDS:
         if name not in fields:
@@ -217,11 +237,22 @@ def _validate_fields(obj: Mapping) -> tuple[Descriptor | None, list[Reason], dic
     return Descriptor(**clean), [], valid
 
 
-def _check_label(name: str, value: Any, path: str | None = None) -> tuple[Any, list[Reason]]:
+# what an item check returns for a bad item past the listed ones: counted, not described
+_UNLISTED: list = []
+
+
+def _check_label(name: str, value: Any, path: str | None = None,
+                 listed: bool = True) -> tuple[Any, list[Reason]]:
+    if type(value) is str and value.isascii() and value.strip() and label_problem(value) is None:
+        return value, []  # the common case, first: no surrogate can be in ASCII text
     path = path or f"$.{name}"
     expected = "a non-blank string"
     if not isinstance(value, str) or not value.strip():
+        if not listed:
+            return None, _UNLISTED
         return None, [schema_reason(path, expected, describe_found(value), value, _FIELD_HINTS[name])]
+    if not listed and (SURROGATE.search(value) or label_problem(value) is not None):
+        return None, _UNLISTED
     if SURROGATE.search(value):
         found = "a string with a lone surrogate (not Unicode text)"
         hint = "write characters above U+FFFF as UTF-8 or as a full \\uD8xx\\uDCxx pair"
@@ -235,21 +266,29 @@ def _check_label(name: str, value: Any, path: str | None = None) -> tuple[Any, l
 
 
 def _check_array(name: str, value: Any, expected: str, check_item) -> tuple[Any, list[Reason]]:
-    """An array field: the array itself, then each item (``check_item(item, path)``) by index."""
+    """An array field: the array itself, then each item (``check_item(item, path, listed)``) by
+    index; past MAX_REASONS_PER_CODE bad items the rest are only counted, in one more reason."""
     path = f"$.{name}"
     if not isinstance(value, (list, tuple)):
         return None, [schema_reason(path, expected, describe_found(value), value, _FIELD_HINTS[name])]
-    out, reasons = [], []
+    out, reasons, unlisted = [], [], []
     for i, item in enumerate(value):
-        checked, found = check_item(item, f"{path}[{i}]")
+        listed = len(reasons) < MAX_REASONS_PER_CODE
+        checked, found = check_item(item, f"{path}[{i}]" if listed else None, listed)
         out.append(checked)
-        reasons.extend(found)
+        if found is _UNLISTED:
+            unlisted.append(f"{path}[{i}]")
+        else:
+            reasons.extend(found)
+    if unlisted:
+        reasons.append(more_reasons("schema", unlisted))
     return tuple(out), reasons
 
 
 def _check_entities(name: str, value: Any) -> tuple[Any, list[Reason]]:
     return _check_array(
-        name, value, "an array of strings", lambda item, path: _check_label("entity", item, path)
+        name, value, "an array of strings",
+        lambda item, path, listed: _check_label("entity", item, path, listed),
     )
 
 
@@ -257,9 +296,11 @@ def _check_mask(name: str, value: Any) -> tuple[Any, list[Reason]]:
     return _check_array(name, value, "an array of 0/1 values", _check_mask_entry)
 
 
-def _check_mask_entry(item: Any, path: str) -> tuple[Any, list[Reason]]:
+def _check_mask_entry(item: Any, path: str, listed: bool = True) -> tuple[Any, list[Reason]]:
     if isinstance(item, bool):
         return item, []
+    if not listed and not (type(item) is int or (type(item) is float and math.isfinite(item))):
+        return None, _UNLISTED
     number, problem = _number(item)
     if problem:
         hint = "each entry is 0 or 1 (true/false also accepted)"

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import difflib
+import functools
 import json
 import math
 import numbers
@@ -55,11 +56,7 @@ def unknown_key(key: Any, value: Any) -> Reason:
         shown = json.dumps(preview(key))
     else:
         shown = f"{_cut(_repr(key))} (not a string but a Python {type(key).__name__})"
-    hint = "remove it"
-    if isinstance(key, str):
-        close = difflib.get_close_matches(key[:PREVIEW_CHARS], FIELDS, n=1)
-        if close:
-            hint = f"did you mean {json.dumps(close[0])}?"
+    hint = _key_hint(key[:PREVIEW_CHARS]) if isinstance(key, str) else "remove it"
     return schema_reason(
         key_path(key),
         "only the keys " + ", ".join(FIELDS),
@@ -67,6 +64,12 @@ def unknown_key(key: Any, value: Any) -> Reason:
         value,
         hint,
     )
+
+
+@functools.lru_cache(maxsize=4096)  # a descriptor is read again for its partial check
+def _key_hint(key: str) -> str:
+    close = difflib.get_close_matches(key, FIELDS, n=1)
+    return f"did you mean {json.dumps(close[0])}?" if close else "remove it"
 
 
 def key_path(key: Any) -> str:

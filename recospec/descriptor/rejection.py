@@ -62,3 +62,48 @@ class Rejection(BaseModel):
 
     def to_json(self) -> dict:
         return self.model_dump(mode="json")
+
+
+# ---- bounded rejections ------------------------------------------------------------------------
+
+#: Reasons of one code listed in a rejection; the rest are counted in one more reason. A
+#: descriptor of 76,000 misspelled labels would otherwise cost a did-you-mean search and three
+#: printed lines each (issue 14, class 11); a VLM is re-prompted with 20 reasons at most anyway.
+MAX_REASONS_PER_CODE = 32
+
+
+def more_reasons(code: str, fields: list[str]) -> Reason:
+    """The one reason standing for ``fields``, reasons of ``code`` past the listed ones."""
+    span = fields[0] if len(fields) == 1 else f"{fields[0]} .. {fields[-1]}"
+    return Reason(code=code, field=_common_path(fields), value=len(fields),
+                  message=f"expected at most {MAX_REASONS_PER_CODE} {code} reasons listed, "
+                          f"found {len(fields)} more ({span})",
+                  hint="fix the ones listed first: the others are of the same kind")
+
+
+def with_unlisted(reasons: list[Reason], unlisted: dict[str, list[str]]) -> tuple[Reason, ...]:
+    """``reasons`` and, right after each code's last listed reason, one :func:`more_reasons`
+    for the fields of that code that were only counted (``unlisted``: code -> fields)."""
+    last = {r.code: i for i, r in enumerate(reasons)}
+    out = list(reasons)
+    for code, fields in sorted(unlisted.items(), key=lambda kv: -last.get(kv[0], -1)):
+        out.insert(last.get(code, len(out) - 1) + 1, more_reasons(code, fields))
+    return tuple(out)
+
+
+def dedupe_reasons(reasons: list[Reason]) -> list[Reason]:
+    """``reasons`` without repeats of one (code, field, message): a role reported for each of
+    the two components that need it is one reason."""
+    seen, out = set(), []
+    for r in reasons:
+        key = (r.code, r.field, r.message)
+        if key not in seen:
+            seen.add(key)
+            out.append(r)
+    return out
+
+
+def _common_path(fields: list[str]) -> str:
+    """``$.entities`` for ``$.entities[3]`` .. ``$.entities[9]``; ``$`` when they share less."""
+    first = fields[0].split("[")[0]
+    return first if all(f.split("[")[0] == first for f in fields) else "$"

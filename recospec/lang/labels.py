@@ -52,7 +52,6 @@ def _name(ch: str) -> str:
     return f"U+{ord(ch):04X}" + (f" {name}" if name else "")
 
 
-@functools.lru_cache(maxsize=8192)  # labels repeat across descriptors; the result is a str
 def label_problem(label: str) -> str | None:
     """Why ``label`` cannot be a label (naming the first offending character), or None.
 
@@ -66,6 +65,11 @@ def label_problem(label: str) -> str | None:
     if label.isascii():  # the common case: only the C0 controls and DEL can be wrong
         bad = _ASCII_CONTROL.search(label)
         return None if bad is None else f"{_name(bad.group())}, a control character"
+    return _unicode_problem(label)
+
+
+@functools.lru_cache(maxsize=8192)  # labels repeat across descriptors; the result is a str
+def _unicode_problem(label: str) -> str | None:
     for ch in label:
         category = unicodedata.category(ch)
         if category in REFUSED_CATEGORIES and ch != " ":

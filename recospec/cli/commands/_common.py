@@ -10,7 +10,7 @@ from __future__ import annotations
 import json
 import sys
 from collections.abc import Iterator
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
@@ -25,7 +25,9 @@ from recospec.reward.compiled import CompiledReward
 from recospec.reward.settle import settle
 
 MAX_INPUT_BYTES = 64 * 1024 * 1024  # a JSON Lines file may hold many descriptors
-_CHUNK = 256  # report lines printed per console call
+_CHUNK = 4096  # report lines printed per write
+_MEMO = 4096  # outcomes (and their printed lines) remembered for repeated descriptors
+_MEMO_TEXT = 64 * 1024  # a longer record's text is not kept as a key
 
 
 MAX_JSON_FILE_BYTES = 16 * 1024 * 1024  # a trigger state or another small JSON input
@@ -86,7 +88,10 @@ class Session:
     counts: dict = field(default_factory=lambda: {"accepted": 0, "rejected": 0})
     _console: Any = None
     buffered: bool = False  # report() may hold lines back (flush() prints them): `check` only
-    _pending: list = field(default_factory=list)  # markup lines not printed yet
+    _pending: list = field(default_factory=list)  # escaped lines not printed yet
+    _bodies: dict = field(default_factory=dict)  # (id(outcome), full) -> (outcome, lines)
+    _checked: dict = field(default_factory=dict)  # a record's text -> its outcome
+    _same: dict = field(default_factory=dict)  # a descriptor but its confidence -> outcome
 
     @classmethod
     def from_args(cls, args) -> Session:
@@ -141,7 +146,23 @@ class Session:
     # ---- checking -------------------------------------------------------------------------
 
     def check(self, record) -> Outcome:
-        """Check one record; a spec that does not load raises :class:`SpecError`."""
+        """Check one record; a spec that does not load raises :class:`SpecError`.
+
+        A record whose text was checked a moment ago gets the same outcome back without a
+        second check (JSON Lines of VLM replies repeat): checking is a pure function of the text
+        and this session's spec, variant, gamma and trigger."""
+        raw = record.raw
+        if isinstance(raw, (bytes, str)) and len(raw) <= _MEMO_TEXT:
+            hit = self._checked.get(raw)
+            if hit is None:
+                hit = self._check(record)
+                if len(self._checked) >= _MEMO:
+                    self._checked.pop(next(iter(self._checked)))
+                self._checked[raw] = hit
+            return hit
+        return self._check(record)
+
+    def _check(self, record) -> Outcome:
         if record.descriptor is None:
             return self._check_broken(record)
         desc = record.descriptor
@@ -151,26 +172,43 @@ class Session:
         if not loaded.ok:
             raise _spec_error(loaded)
         spec = loaded.spec
+        # the same report but for its confidence (a VLM's replies on one failure mostly differ
+        # only there): everything but the threshold and the number shown is the same
+        key = (desc.task, desc.failure, desc.stage, desc.entities, desc.reward_mask)
+        same = self._same.get(key)
+        if same is not None and same.spec is spec:
+            reused = _with_confidence(same, desc)
+            if reused is not None:
+                return reused
         result = check(spec, desc, variant=self.variant, gamma=self.gamma)
-        if self.trigger is None:
-            return Outcome(result, spec)
-        # a trigger state that lacks what the filters read is a StateError: the entry point's
-        result, reward = settle(spec, result, self.trigger)
-        return Outcome(result, spec, reward)
+        outcome = Outcome(result, spec)
+        if self.trigger is not None:
+            # a trigger state that lacks what the filters read is a StateError: the entry point's
+            settled, reward = settle(spec, result, self.trigger)
+            outcome = Outcome(settled, spec, reward)
+        if result.rejection is None or "low_confidence" not in result.rejection.codes:
+            if len(self._same) >= _MEMO:
+                self._same.pop(next(iter(self._same)))
+            self._same[key] = outcome
+        return outcome
 
     def _check_broken(self, record) -> Outcome:
         """A descriptor with schema errors: still report what else is wrong with it."""
         rejection = Rejection(reasons=tuple(record.reasons))
         if record.raw is None or not all(r.code == "schema" for r in record.reasons):
             return Outcome(CheckResult(None, rejection))
-        from recospec.descriptor.reading import read_partial
+        from recospec.compiler.algorithm import check_read
 
-        _, _, valid = read_partial(record.raw)
+        valid = record.valid
+        if valid is None:  # a record made by hand: read it for its valid fields
+            from recospec.descriptor.reading import read_partial
+
+            _, _, valid = read_partial(record.raw)
         _, loaded = self.index.for_task(valid.get("task"))
         if loaded is None or not loaded.ok:
             return Outcome(CheckResult(None, rejection))
-        return Outcome(check(loaded.spec, record.raw, variant=self.variant, gamma=self.gamma),
-                       loaded.spec)
+        return Outcome(check_read(loaded.spec, None, list(record.reasons), valid,
+                                  variant=self.variant, gamma=self.gamma), loaded.spec)
 
     def _unknown_task(self, desc) -> Rejection:
         known = self.index.tasks()
@@ -207,30 +245,46 @@ class Session:
             obj = {"source": source, "line": line, **result.to_json()}
             sys.stdout.write(json.dumps(obj) + "\n")
             return
-        from recospec.cli.output import markup
-        from recospec.compiler.trace import accepted_lines, rejected_lines
+        from recospec.cli.output import shown
 
         lines = self._pending
         if result.accepted:
-            lines.append(f"[bold green]accepted[/] {markup(where)}")
-            if not quiet:
-                lines += ["  " + markup(text)
-                          for text in accepted_lines(result, full=full, spec=outcome.spec)]
+            lines.append(("bold green", "accepted", shown(where)))
         else:
             n = len(result.rejection.reasons)
-            lines.append(f"[bold red]rejected[/] {markup(where)} ({n} reason{'s' if n != 1 else ''})")
-            if not quiet:
-                lines += ["  " + markup(text) for text in rejected_lines(result)]
+            lines.append(("bold red", "rejected",
+                          f"{shown(where)} ({n} reason{'s' if n != 1 else ''})"))
+        if not quiet:
+            lines += self._body(outcome, full)
         if not self.buffered or len(lines) >= _CHUNK:
             self.flush()
 
+    def _body(self, outcome: Outcome, full: bool) -> list[str]:
+        """The escaped lines under a verdict, remembered for the outcomes :meth:`check` gave
+        out last (a repeated descriptor is one outcome, rendered once)."""
+        key = (id(outcome), full)
+        hit = self._bodies.get(key)
+        if hit is not None and hit[0] is outcome:
+            return hit[1]
+        from recospec.cli.output import shown
+        from recospec.compiler.trace import accepted_lines, rejected_lines
+
+        result = outcome.result
+        texts = accepted_lines(result, full=full, spec=outcome.spec) if result.accepted \
+            else rejected_lines(result)
+        body = ["  " + shown(text) for text in texts]
+        if len(self._bodies) >= _MEMO:
+            self._bodies.pop(next(iter(self._bodies)))
+        self._bodies[key] = (outcome, body)  # the outcome is held, so its id is not reused
+        return body
+
     def flush(self) -> None:
-        """Print the lines reported so far: one console call per chunk of lines (rich renders
-        each call whole, so many small calls cost most of a large check's time)."""
+        """Print the lines reported so far, in one write (recospec/cli/output.py)."""
         if self._pending:
-            text = "\n".join(self._pending)
-            self._pending.clear()
-            self.console.print(text)
+            from recospec.cli.output import print_lines
+
+            lines, self._pending = self._pending, []
+            print_lines(self.console, lines)
 
     def finish(self) -> None:
         if self.json_out:
@@ -238,7 +292,20 @@ class Session:
         self.flush()
         a, r = self.counts["accepted"], self.counts["rejected"]
         if a + r > 1:
-            self.console.print(f"{a} accepted, {r} rejected")
+            self.console.print(f"{a} accepted, {r} rejected")  # our own text: no escaping
+
+
+def _with_confidence(outcome: Outcome, desc) -> Outcome | None:
+    """``outcome`` (of a descriptor equal to ``desc`` but for its confidence, which passed the
+    task's threshold) for ``desc``; None when ``desc``'s confidence does not pass it."""
+    result = outcome.result
+    task = result.plan.task if result.plan is not None else result.rejection.task
+    decl = outcome.spec.tasks.get(task) if task is not None else None
+    if decl is None or desc.confidence < (decl.min_confidence or 0.0):
+        return None
+    plan = replace(result.plan, confidence=desc.confidence) if result.plan is not None else None
+    return Outcome(CheckResult(plan, result.rejection, desc, result.bindings), outcome.spec,
+                   outcome.reward)
 
 
 def _spec_error(loaded) -> SpecError:
