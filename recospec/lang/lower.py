@@ -238,16 +238,9 @@ class _Lowerer(ExprLowerer):
             size = MAX_CLASS_INSTANCES
         elif size > MAX_CLASS_INSTANCES:
             # every instance becomes an entity: refuse before anything expands the class
-            self.diagnostics.append(
-                Diagnostic(
-                    code="out-of-range",
-                    level="error",
-                    message=f"expected at most {MAX_CLASS_INSTANCES} instances of class "
-                    f"'{name}', found {size}",
-                    span=self.span(count),
-                    hint="a scene with that many objects needs another way to name them",
-                )
-            )
+            self.error("out-of-range", f"expected at most {MAX_CLASS_INSTANCES} instances of "
+                       f"class '{name}', found {size}", count,
+                       "a scene with that many objects needs another way to name them")
             size = MAX_CLASS_INSTANCES
         return ir.ClassDecl(
             name=str(name),

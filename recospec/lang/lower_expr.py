@@ -65,16 +65,14 @@ class ExprLowerer:
     def ident(self, tok: Token) -> ir.Ident:
         return ir.Ident(name=str(tok), span=self.span(tok))
 
+    def error(self, code: str, message: str, where: Tree | Token, hint: str) -> None:
+        """Record an error diagnostic at ``where`` (lowering goes on: problems are data)."""
+        self.diagnostics.append(Diagnostic(code=code, level="error", message=message,
+                                           span=self.span(where), hint=hint))
+
     def duplicate(self, what: str, node: Tree, owner: str) -> None:
-        self.diagnostics.append(
-            Diagnostic(
-                code="duplicate-field",
-                level="error",
-                message=f"expected one '{what}' in {owner}, found another",
-                span=self.span(node),
-                hint=f"remove the second '{what}' line",
-            )
-        )
+        self.error("duplicate-field", f"expected one '{what}' in {owner}, found another", node,
+                   f"remove the second '{what}' line")
 
     def number(self, token: Token) -> float:
         """A NUMBER token's value. A numeral that overflows a float (``1e400``, 400 digits)
@@ -99,15 +97,8 @@ class ExprLowerer:
     def _out_of_range(self, token: Token, expected: str) -> None:
         text = str(token)
         found = text if len(text) <= 40 else f"a numeral of {len(text)} characters"
-        self.diagnostics.append(
-            Diagnostic(
-                code="out-of-range",
-                level="error",
-                message=f"expected {expected}, found {found}",
-                span=self.span(token),
-                hint="write the number a spec means; no quantity here needs that many digits",
-            )
-        )
+        self.error("out-of-range", f"expected {expected}, found {found}", token,
+                   "write the number a spec means; no quantity here needs that many digits")
 
     @staticmethod
     def tokens(tree: Tree) -> list[Token]:

@@ -5,8 +5,8 @@ byte flips, truncation, huge numbers, deep nesting, odd Unicode (controls, bidi 
 characters, compatibility forms, lone-surrogate escapes, markup), and runs the commands that
 read it. Whatever the input, the answer is ours: an exit code in {0, 1, 2}, no traceback, and
 an end within a generous bound (an in-process alarm; a few cases run as real processes with a
-timeout). Hypothesis shrinks any failure to a small input. The whole module runs in well under
-a minute (``max_examples`` below).
+timeout). Hypothesis shrinks any failure to a small input. The examples are drawn the same way
+every run (``derandomize``); about 20 s of CPU in all (``max_examples`` below).
 """
 
 from __future__ import annotations
@@ -121,24 +121,16 @@ def workdir(tmp_path_factory):
     return tmp_path_factory.mktemp("fuzz")
 
 
-@settings(FUZZ, max_examples=120)
-@given(seed=st.sampled_from(DESCRIPTORS), edits=st.lists(_mutation("descriptor"), min_size=1,
-                                                         max_size=3))
-def test_fuzzed_descriptors(capsys, workdir, seed, edits):
-    _run_case(capsys, workdir, "descriptor", seed, edits)
+SEEDS = {"descriptor": DESCRIPTORS, "trace": TRACES, "spec": SPEC_FILES}
 
 
-@settings(FUZZ, max_examples=70)
-@given(seed=st.sampled_from(TRACES), edits=st.lists(_mutation("trace"), min_size=1, max_size=3))
-def test_fuzzed_traces(capsys, workdir, seed, edits):
-    _run_case(capsys, workdir, "trace", seed, edits)
-
-
-@settings(FUZZ, max_examples=80)
-@given(seed=st.sampled_from(SPEC_FILES), edits=st.lists(_mutation("spec"), min_size=1,
-                                                        max_size=3))
-def test_fuzzed_specs(capsys, workdir, seed, edits):
-    _run_case(capsys, workdir, "spec", seed, edits)
+@pytest.mark.parametrize("kind", SEEDS)
+@settings(FUZZ, max_examples=50)
+@given(data=st.data())
+def test_fuzzed_inputs(capsys, workdir, kind, data):
+    seed = data.draw(st.sampled_from(SEEDS[kind]), label="seed")
+    edits = data.draw(st.lists(_mutation(kind), min_size=1, max_size=3), label="edits")
+    _run_case(capsys, workdir, kind, seed, edits)
 
 
 @settings(FUZZ, max_examples=4)

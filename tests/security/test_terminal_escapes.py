@@ -160,8 +160,8 @@ def test_lone_surrogates_are_shown_not_crashed_on(tmp_path, capsys):
     trace = tmp_path / "trace.jsonl"
     lines = TRACE_DESC.parent.joinpath("fallen_can_recovery.jsonl").read_text().splitlines()
     trace.write_text("\n".join([lines[0].replace('"pos"', '"\\ud800": 1, "pos"', 1), *lines[1:]]))
-    code, out, err = cli(capsys, "eval", "-d", TRACE_DESC, "-t", trace)
+    code, _out, err = cli(capsys, "eval", "-d", TRACE_DESC, "-t", trace)
     assert code == 2 and "\\ud800" in err
     odd_name = tmp_path / os.fsdecode(b"missing\xff.json")  # str with the surrogate \udcff
-    code, out, err = cli(capsys, "check", odd_name)
+    code, _out, err = cli(capsys, "check", odd_name)
     assert code == 2 and "\\udcff" in err

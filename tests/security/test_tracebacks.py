@@ -28,6 +28,18 @@ def _no_traceback(code: int, out: str, err: str) -> None:
     assert "Traceback" not in out + err
 
 
+def _listed_as_unreadable(capsys, lib) -> None:
+    """``library ls`` (text and JSON) lists the fake entry as unreadable; ``show`` refuses it."""
+    for extra in ([], ["--json"]):
+        code, out, err = cli(capsys, "library", "ls", "--library", lib, *extra)
+        _no_traceback(code, out, err)
+        assert code == 0 and "unreadable" in out
+    code, _out, err = cli(capsys, "library", "show", "soda_can_disposal", "fallen_can_on_table",
+                          "M4", "0", "--library", lib)
+    assert code in (1, 2)
+    one_error_line(err)
+
+
 @pytest.mark.parametrize("poison", ["big_int", "deep"])
 def test_huge_integers_and_deep_nesting_in_a_trace_are_our_error(tmp_path, capsys, poison):
     lines = trace_lines()
@@ -68,13 +80,7 @@ def test_huge_integers_and_deep_nesting_in_meta_json_are_listed_as_unreadable(tm
             "deep": good.replace('"steps": 32', f'"steps": 32, "junk": {DEEP}'),
             "big_seed": good.replace('"seed": 0', f'"seed": {"9" * 5000}')}[poison]
     fake_entry(lib, text)
-    code, out, err = cli(capsys, "library", "ls", "--library", lib)
-    _no_traceback(code, out, err)
-    assert code == 0 and "unreadable" in out
-    code, out, err = cli(capsys, "library", "show", "soda_can_disposal", "fallen_can_on_table",
-                         "M4", "0", "--library", lib)
-    assert code in (1, 2)
-    one_error_line(err)
+    _listed_as_unreadable(capsys, lib)
 
 
 @pytest.mark.parametrize("where", ["class count", "mask entry", "number"])
@@ -145,14 +151,7 @@ WRONG_TYPES = [
 def test_wrongly_typed_meta_json_fields_are_reported_not_crashed_on(tmp_path, capsys, meta):
     lib = tmp_path / "lib"
     fake_entry(lib, meta)
-    for extra in ([], ["--json"]):
-        code, out, err = cli(capsys, "library", "ls", "--library", lib, *extra)
-        _no_traceback(code, out, err)
-        assert code == 0 and "unreadable" in out
-    code, out, err = cli(capsys, "library", "show", "soda_can_disposal", "fallen_can_on_table",
-                         "M4", "0", "--library", lib)
-    assert code in (1, 2)
-    one_error_line(err)
+    _listed_as_unreadable(capsys, lib)
 
 
 @pytest.mark.parametrize("markup", ["[/]", "[bold]", "[/bold red]", "[link=x]"])
