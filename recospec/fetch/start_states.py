@@ -104,6 +104,9 @@ def compile_start(task: TaskDef, decl: ir.TaskDecl, failure: ir.FailureDecl) -> 
     if start.where in ("in", "beside") and place not in task.receptacles:
         raise UsageError(f"expected a receptacle of the Fetch scene ({', '.join(task.receptacles)})"
                          f" in {what}, found {place!r}")
+    if lying and start.where == "in":  # a receptacle stands what it holds upright (_inside)
+        raise UsageError(f"expected pose upright (or none) with 'in' in {what}, found pose lying: "
+                         "the Fetch receptacles hold their objects upright")
     if start.where == "held" and task.name not in HOLD_BOXES:
         raise UsageError(f"expected a task with a hold pose in {what}, found {task.name}")
 

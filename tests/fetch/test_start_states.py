@@ -147,6 +147,8 @@ def tutorial_env():
 
 @pytest.mark.parametrize("seed", [0, 1])
 def test_a_spec_only_failure_resets_into_a_settled_state_that_shows_it(tutorial_env, seed):
+    # the reset cache is per process: other tests (the CLI's detect) may have reset this scene
+    tutorial_env.reset_cache.clear()
     _, info = tutorial_env.reset(seed=seed, options={"failure": "can_lying_beside_bin"})
     assert info["failure"] == "can_lying_beside_bin" and info["start"] == "spec"
     state = tutorial_env.task_state()
