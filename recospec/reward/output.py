@@ -126,14 +126,16 @@ def _info_builder(prefix: str, terms: tuple[str, ...], penalties: tuple[str, ...
     """``build(total, phis, next_phis, gates, contributions, penalties, stage, stage_reward)``
     returning the info dictionary; its keys are literals of the generated function."""
     n, k = len(terms), len(penalties)
-    items = [f"{f'{prefix}/total'!r}: total"]
+    # the keys are passed in as globals K0, K1, ... so no text from a spec enters the source
+    pairs = [(f"{prefix}/total", "total")]
     for i, name in enumerate(terms):
-        items += (f"{f'{prefix}/term/{name}/delta'!r}: q{i} - p{i}",
-                  f"{f'{prefix}/term/{name}/gate'!r}: g{i}",
-                  f"{f'{prefix}/term/{name}/contribution'!r}: c{i}")
-    items += (f"{f'{prefix}/penalty/{name}'!r}: e{i}" for i, name in enumerate(penalties))
+        pairs += [(f"{prefix}/term/{name}/delta", f"q{i} - p{i}"),
+                  (f"{prefix}/term/{name}/gate", f"g{i}"),
+                  (f"{prefix}/term/{name}/contribution", f"c{i}")]
+    pairs += [(f"{prefix}/penalty/{name}", f"e{i}") for i, name in enumerate(penalties)]
     if staged:
-        items += (f"{f'{prefix}/stage'!r}: stage", f"{f'{prefix}/stage_reward'!r}: stage_reward")
+        pairs += [(f"{prefix}/stage", "stage"), (f"{prefix}/stage_reward", "stage_reward")]
+    items = [f"K{j}: {expr}" for j, (_, expr) in enumerate(pairs)]
 
     def unpack(letter: str, count: int, source: str) -> str:
         names = "".join(f"{letter}{i}, " for i in range(count))
@@ -144,6 +146,6 @@ def _info_builder(prefix: str, terms: tuple[str, ...], penalties: tuple[str, ...
               + unpack("p", n, "phis") + unpack("q", n, "next_phis") + unpack("g", n, "gates")
               + unpack("c", n, "contributions") + unpack("e", k, "penalties")
               + "    return {" + ", ".join(items) + "}\n")
-    namespace: dict = {}
+    namespace: dict = {f"K{j}": key for j, (key, _) in enumerate(pairs)}
     exec(compile(source, "<recospec info>", "exec"), namespace)  # noqa: S102 - our own code
     return namespace["build"]
