@@ -10,10 +10,13 @@ penalties), on batches of ``n`` transitions. Two calls are timed for each backen
   once, its potentials reused as the next step's ``s``);
 - ``call``: ``reward(s, a_r, s')``, both states read.
 
-numpy runs on the host; torch on ``--device`` (the same script on a GPU machine: ``--device
-cuda``, timed with ``torch.cuda.synchronize()``). The two backends are interleaved call by call;
-each number is the median of ``--repeats`` rounds, and the ratio is torch's throughput over
-numpy's. Before timing, the script checks that torch's rewards, stages and penalties equal
+Three sides, interleaved call by call: numpy arrays; tensors on ``--device`` with
+``backend="auto"`` (on the CPU numpy computes them on zero-copy views and gives tensors back;
+on any other device torch's kernels run there); and tensors with ``backend="torch"``, torch's
+own kernels on the device, the CPU included (on a GPU ``auto`` and ``torch`` are the same
+path). On a GPU machine: ``--device cuda``, timed with ``torch.cuda.synchronize()``. Each
+number is the median of ``--repeats`` rounds; a ratio is that side's throughput over numpy's.
+Before timing, the script checks that both tensor sides' rewards, stages and penalties equal
 numpy's within 1e-6 and prints the largest difference. Nothing here is asserted about speed.
 """
 
@@ -59,29 +62,37 @@ def agree(a, b) -> float:
     return float(max(diffs))
 
 
+SIDES = ("numpy", "auto", "torch")  # numpy arrays; tensors, backend="auto"; tensors, "torch"
+
+
 def bench(n: int, device: str, repeats: int) -> dict:
     spec = spec_for("soda_can_disposal")
     trigger, s, s2, actions = make_batch(n, seed=3)
     dev = torch.device(device)
     t_trigger, t_s, t_s2 = tensors(trigger, dev), tensors(s, dev), tensors(s2, dev)
     t_actions = torch.as_tensor(actions, device=dev)
-    rewards = {"numpy": compile_descriptor(spec, DESCRIPTOR),
-               "torch": compile_descriptor(spec, DESCRIPTOR)}
-    rewards["numpy"].reset(trigger)
-    rewards["torch"].reset(t_trigger)
-    assert rewards["torch"]._xp.name == "torch", "a state of tensors did not choose torch"
-    diff = agree(rewards["numpy"](s, actions, s2), rewards["torch"](t_s, t_actions, t_s2))
-    for name, r in rewards.items():  # the same history on both sides
-        r.reset(trigger if name == "numpy" else t_trigger)
-    for (a, b), (ta, tb) in (((s, s2), (t_s, t_s2)), ((s2, s), (t_s2, t_s))):
-        diff = max(diff, agree(rewards["numpy"].step(actions, b), rewards["torch"].step(t_actions, tb)))
+    rewards = {side: compile_descriptor(spec, DESCRIPTOR) for side in SIDES}
+    rewards["torch"].backend = "torch"  # torch's own kernels, also on the CPU
+    inputs = {"numpy": (trigger, s, s2, actions)}
+    inputs["auto"] = inputs["torch"] = (t_trigger, t_s, t_s2, t_actions)
+    for side, r in rewards.items():
+        r.reset(inputs[side][0])
+    assert rewards["torch"]._xp.name == "torch", "backend='torch' did not run torch's kernels"
+    assert rewards["auto"].io_backend.name == "torch", "a state of tensors did not give tensors"
+    ref = rewards["numpy"](s, actions, s2)
+    diff = max(agree(ref, rewards[side](a, act, b)) for side, (_, a, b, act) in inputs.items()
+               if side != "numpy")
+    for side, r in rewards.items():  # the same history on every side
+        r.reset(inputs[side][0])
+    for k in (2, 1):
+        outs = {side: r.step(inputs[side][3], inputs[side][k]) for side, r in rewards.items()}
+        diff = max(diff, agree(outs["numpy"], outs["auto"]), agree(outs["numpy"], outs["torch"]))
     sync = torch.cuda.synchronize if dev.type == "cuda" else (lambda: None)
-    calls = {
-        ("numpy", "step"): lambda i: rewards["numpy"].step(actions, s2 if i % 2 else s),
-        ("torch", "step"): lambda i: rewards["torch"].step(t_actions, t_s2 if i % 2 else t_s),
-        ("numpy", "call"): lambda i: rewards["numpy"](s, actions, s2),
-        ("torch", "call"): lambda i: rewards["torch"](t_s, t_actions, t_s2),
-    }
+    calls = {}
+    for side, r in rewards.items():
+        _, a, b, act = inputs[side]
+        calls[side, "step"] = lambda i, r=r, a=a, b=b, act=act: r.step(act, b if i % 2 else a)
+        calls[side, "call"] = lambda i, r=r, a=a, b=b, act=act: r(a, act, b)
     for fn in calls.values():  # warm-up (and CUDA kernels loaded)
         fn(0)
         fn(1)
@@ -114,16 +125,18 @@ def main() -> None:
     where = torch.cuda.get_device_name(args.device) if args.device.startswith("cuda") else "host CPU"
     print(f"torch {torch.__version__} on {args.device} ({where}; {torch.get_num_threads()} "
           f"threads), numpy {np.__version__} on the host")
-    print(f"{'rows':>7} {'call':>5} {'numpy tr/s':>12} {'torch tr/s':>12} {'torch/numpy':>12} "
-          f"{'max |diff|':>11}")
+    print(f"{'rows':>7} {'call':>5} {'numpy tr/s':>12} {'auto tr/s':>12} {'auto/numpy':>11} "
+          f"{'torch tr/s':>12} {'torch/numpy':>12} {'max |diff|':>11}")
     for n in args.sizes:
         r = bench(n, args.device, args.repeats)
         for call in ("step", "call"):
-            tn, tt = r[("numpy", call)], r[("torch", call)]
-            print(f"{n:7,} {call:>5} {n / tn:12,.0f} {n / tt:12,.0f} {tn / tt:11.2f}x "
-                  f"{r['diff']:11.1e}")
+            tn, ta, tt = (r[(side, call)] for side in SIDES)
+            print(f"{n:7,} {call:>5} {n / tn:12,.0f} {n / ta:12,.0f} {tn / ta:10.2f}x "
+                  f"{n / tt:12,.0f} {tn / tt:11.2f}x {r['diff']:11.1e}")
     print("(tr/s: transitions per second, median of the rounds; step: reward.step(a, s'), "
-          "call: reward(s, a, s'))")
+          "call: reward(s, a, s'); auto: tensors in and out, backend='auto' (numpy on views of "
+          "CPU tensors, torch's kernels on any other device); torch: backend='torch', torch's "
+          "kernels on the device)")
 
 
 if __name__ == "__main__":

@@ -203,6 +203,11 @@ class _Array:
         return np.asarray(values, dtype={"float": np.float64, "bool": bool, "int": np.int64}[dtype])
 
     @staticmethod
+    def lookup(table, index):
+        """``table[index]``: a small table (per stage) read at every row's stage."""
+        return table[index]
+
+    @staticmethod
     def bools(x):
         return np.asarray(x, dtype=bool)
 

@@ -237,10 +237,26 @@ def _host_index(index):
 
 
 def to_host(state: Mapping) -> Mapping:
-    """A batch with torch tensors as numpy arrays (itself when it holds none)."""
+    """A batch with torch tensors as numpy arrays (itself when it holds none): a CPU tensor's
+    array is a view of its memory, not a copy."""
     if not is_tensor(first_leaf(state)):
         return state
-    return _map_state(state, lambda v: v.cpu().numpy() if is_tensor(v) else v)
+    return _map_state(state, host_action)
+
+
+def host_action(x):
+    """A tensor as a numpy array (a view for a CPU tensor); anything else as it is."""
+    return x.detach().cpu().numpy() if is_tensor(x) else x
+
+
+def tensor_of(x):
+    """A numpy array as a CPU tensor sharing its memory (a copy only where torch cannot share:
+    a read-only or negatively strided array); anything else as it is."""
+    if not isinstance(x, np.ndarray):
+        return x
+    if not x.flags.writeable or any(s < 0 for s in x.strides):
+        x = x.copy()
+    return TORCH.from_host(x)
 
 
 def state_row(state: Mapping, i: int) -> dict:

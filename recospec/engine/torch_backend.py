@@ -42,6 +42,13 @@ def is_tensor(x: Any) -> bool:
     return isinstance(x, _TENSOR)
 
 
+def on_cpu(device) -> bool:
+    """Whether ``device`` (a torch device, its name, or None for the default) is the CPU."""
+    if device is None:
+        return True
+    return _torch().device(device).type == "cpu"
+
+
 def _plain(x):
     """A numpy scalar or 0-d array (a constant folded by the numpy rules) as a Python value."""
     return x.item() if hasattr(x, "item") and getattr(x, "ndim", 0) == 0 else x
@@ -175,6 +182,11 @@ class _Torch:
         return torch.tensor(list(values), dtype=kind, device=self._device(like))
 
     @staticmethod
+    def lookup(table, index):
+        """``table[index]`` by ``index_select``: about 4x faster than indexing on the CPU."""
+        return table.index_select(0, index)
+
+    @staticmethod
     def bools(x):
         if not is_tensor(x):
             return bool(x) if not hasattr(x, "ndim") or x.ndim == 0 else ARRAY.bools(x)
@@ -241,8 +253,16 @@ class _Torch:
         return x.clone() if is_tensor(x) else ARRAY.copy(x)
 
     @staticmethod
+    def from_host(x):
+        """A numpy array as a CPU tensor on the same memory."""
+        return _torch().from_numpy(x)
+
+    @staticmethod
     def columns(a):
-        """The columns of a 2-D tensor as the rows of a new contiguous (A, N) tensor."""
+        """The columns of a 2-D tensor as the rows of a new contiguous (A, N) tensor (on the
+        CPU copied by numpy, whose transposing copy is about 5x torch's there)."""
+        if a.device.type == "cpu":
+            return _torch().from_numpy(ARRAY.columns(a.detach().numpy()))
         return a.T.clone(memory_format=_torch().contiguous_format)
 
     def action(self, action, like=None):

@@ -105,8 +105,8 @@ class RecoRewardVectorWrapper(VectorWrapper):
         else:
             self._trigger = self._state = state
             self.compiled.reset(state)
-            xp = self._xp = self.compiled._xp  # numpy, or torch for states of tensors
-            self._ended = xp.bools(xp.zeros(self.num_envs, self.compiled._device))
+            xp = self._xp = self.compiled.io_backend  # numpy, or torch for states of tensors
+            self._ended = xp.bools(xp.zeros(self.num_envs, self.compiled.io_device))
         return obs, info
 
     def step(self, actions):

@@ -100,7 +100,7 @@ def _evaluate(reward: CompiledReward, state, action, next_state, cached):
             staged = reward.gamma * xp.to_float(nu) - xp.to_float(u)
         else:
             paid = reward._paid_table(xp, like)
-            staged = paid[nu] - paid[u]
+            staged = xp.lookup(paid, nu) - xp.lookup(paid, u)
         sub_total = sub_total + staged
         bundle.remember(next_view)
         if index is None:
@@ -144,7 +144,7 @@ def _sum(xp, values: list, size: int, like):
 
 def _on_rows(xp, term, u, stages: int, like):
     off = xp.table([g is OFF for g in term.gates] + [True], "bool", like)
-    return ~off[xp.pmin(u, stages)]
+    return ~xp.lookup(off, xp.pmin(u, stages))
 
 
 # ---- re-triggering some rows (sub-envs of a vector env that reset) -----------------------------

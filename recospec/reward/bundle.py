@@ -120,7 +120,7 @@ class Bundle:
             return xp.ones(size, like)
         out = xp.zeros(size, like)
         for j, (stages, g) in enumerate(self._choices[self.terms.index(term)]):
-            mask = self._table(term, j, stages, xp, like)[u]
+            mask = xp.lookup(self._table(term, j, stages, xp, like), u)
             if not xp.has(mask):
                 continue
             value = xp.ones(size, like) if g is None else xp.rows(xp.to_float(g.fn(view)), size, like)

@@ -23,11 +23,13 @@ from recospec.engine.state import (
     array_backend,
     batch_len,
     first_leaf,
+    host_action,
     is_batched,
     make_view,
     merge_rows,
     state_row,
     take_rows,
+    tensor_of,
     to_host,
 )
 from recospec.errors import StateError, UsageError
@@ -52,6 +54,9 @@ class CompiledReward:
         self.device = device  # torch: where the reward's tensors live (default: the state's)
         self._xp: Any = ARRAY
         self._device: Any = None
+        # a batch of CPU tensors under backend="auto" is computed by numpy on zero-copy views
+        # of the tensors and given back as tensors (docs/compiler.md, "Backends")
+        self._host = False
         self._paid_tables: dict = {}
         self.spec = spec
         self.plan = plan
@@ -156,6 +161,8 @@ class CompiledReward:
 
     def _install(self, trigger_state: Mapping | None, *, keep_history: bool = False) -> None:
         u0 = self.plan.start
+        if not keep_history:
+            self._host = False
         if trigger_state is None:
             bundle = self._bundle(self._fixed, SCALAR)
             for latch in bundle.latches:
@@ -175,7 +182,11 @@ class CompiledReward:
             self._u = bundle.start(make_view(trigger_state, bundle.keys, False), u0)
             self._groups = [(None, bundle)]
         else:
-            xp = self._xp = self._array_backend(trigger_state)
+            if not keep_history:  # a re-trigger of some rows keeps the backend of the reset
+                self._xp = self._array_backend(trigger_state)
+            xp = self._xp
+            if self._host:
+                trigger_state = to_host(trigger_state)
             with xp.quiet():  # non-finite values are values, as on the scalar path
                 self._install_batch(trigger_state, xp, u0)
         self._batched = batched
@@ -225,12 +236,32 @@ class CompiledReward:
         if self.backend == "auto" and array_backend(state) is ARRAY:
             self._device = None
             return ARRAY
-        from recospec.engine.torch_backend import TORCH, is_tensor
+        from recospec.engine.torch_backend import TORCH, is_tensor, on_cpu
 
         leaf = first_leaf(state)
         self._device = self.device if self.device is not None else (
             leaf.device if is_tensor(leaf) else None)
+        if self.backend == "auto" and on_cpu(self._device):
+            # torch's CPU kernels are 2-5x numpy's time on these small elementwise operations
+            # (benchmarks/bench_torch.py); numpy reads CPU tensors without a copy
+            self._host, self._device = True, None
+            return ARRAY
         return TORCH
+
+    @property
+    def io_backend(self):
+        """The backend of the batches this reward takes and gives: torch for tensors (also when
+        numpy computes them on the host), else numpy; the vector wrapper keeps its masks in it."""
+        if self._host:
+            from recospec.engine.torch_backend import TORCH
+
+            return TORCH
+        return self._xp
+
+    @property
+    def io_device(self):
+        """Where the batches this reward gives live (None: numpy, or CPU tensors)."""
+        return None if self._host else self._device
 
     def _paid_table(self, xp, like):
         """What M4 has paid before each stage, as a lookup table of the backend (per device)."""
@@ -262,6 +293,11 @@ class CompiledReward:
                 f"found a {'batched' if batched else 'single'} one"
             )
         if batched:
+            if self._host:
+                self._check_batch(state, next_state)
+                out = batch.evaluate(self, to_host(state), host_action(action),
+                                     to_host(next_state))[0]
+                return out.map_arrays(tensor_of)
             return self._evaluate_batch(state, action, next_state)
         return self._evaluate_single(state, action, next_state)
 
@@ -282,7 +318,7 @@ class CompiledReward:
         if not self.stage_names:
             return None
         if self._batched:
-            return self._xp.copy(u)
+            return tensor_of(self._xp.copy(u)) if self._host else self._xp.copy(u)
         return self.stage_names[u]
 
     @property
@@ -303,7 +339,12 @@ class CompiledReward:
             stream = self._stream
             state, cached = stream if isinstance(stream, tuple) else (stream, None)
             self._check_batch(state, next_state)
-            out, views = batch.evaluate(self, state, action, next_state, cached)
+            if self._host:
+                next_state = to_host(next_state)
+                out, views = batch.evaluate(self, state, host_action(action), next_state, cached)
+                out = out.map_arrays(tensor_of)
+            else:
+                out, views = batch.evaluate(self, state, action, next_state, cached)
             self._stream = (next_state, views) if views is not None else next_state
             return out
         bundle = self._single_bundle()
@@ -345,8 +386,8 @@ class CompiledReward:
         return batch.evaluate(self, state, action, next_state)[0]
 
     def _check_batch(self, state, next_state) -> None:
-        if (self._xp is not ARRAY and self.backend == "auto"
-                and array_backend(next_state) is not self._xp):
+        if (self.backend == "auto" and (self._host or self._xp is not ARRAY)
+                and array_backend(next_state) is ARRAY):
             raise StateError("expected a state of torch tensors, as at reset, found numpy "
                              "values (pass backend='torch' to read them as tensors)")
 
@@ -360,6 +401,8 @@ class CompiledReward:
         if not self._batched or self._trigger is None:
             raise StateError("expected a batched reward reset with a batch, found a single one")
         xp = self._xp
+        if self._host:
+            trigger_state, rows = to_host(trigger_state), host_action(rows)
         rows = xp.index(rows, self._device)
         merged = merge_rows(self._trigger, trigger_state, rows)
         stream = self._stream

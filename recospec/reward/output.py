@@ -66,6 +66,22 @@ class RewardOutput:
         out._penalties = None
         return out
 
+    def map_arrays(self, fn) -> RewardOutput:
+        """The same evaluation with every per-row value passed through ``fn`` (the reward gives
+        CPU tensors back this way when numpy computed them, reward/compiled.py)."""
+        phis, nphis, gates, contributions = self._fields if self._fields is not None else (
+            [getattr(t, k) for t in self._terms.values()]
+            for k in ("phi", "next_phi", "gate", "contribution"))
+        values = self._penalty_values
+        if values is None:
+            values = tuple(self._penalties.values())
+        potential = self.potential
+        return RewardOutput.packed(
+            fn(self.total), self._names, [fn(x) for x in phis], [fn(x) for x in nphis],
+            [fn(x) for x in gates], [fn(x) for x in contributions], tuple(fn(x) for x in values),
+            fn(self.stage), fn(self.next_stage), fn(self.stage_reward),
+            None if potential is None else tuple(fn(x) for x in potential))
+
     @property
     def terms(self) -> dict[str, TermValue]:
         if self._terms is None:

@@ -84,16 +84,20 @@ def assert_outputs_equal(x, y) -> None:
     assert set(x.as_info()) == set(y.as_info())
 
 
+@pytest.mark.parametrize("backend", ["torch", "auto"])
 @pytest.mark.parametrize("variant", ["M3", "M4", "potential"])
 @pytest.mark.parametrize("task, example", CASES)
-@settings(max_examples=12, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@settings(max_examples=8, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(data=st.data(), n=st.integers(1, 4))
-def test_torch_equals_numpy_on_random_batches(task, example, variant, data, n):
+def test_torch_equals_numpy_on_random_batches(task, example, variant, backend, data, n):
+    """backend="torch": torch's own kernels; "auto" on CPU tensors: numpy on views of them,
+    given back as tensors. Both must give numpy's bits."""
     desc = json.loads((EXAMPLES / task / example).read_text())
     spec = spec_of(task)
     trigger = stack([data.draw(states(task)) for _ in range(n)])
     a = compile_descriptor(spec, desc, variant=variant)
     b = compile_descriptor(spec, desc, variant=variant)
+    b.backend = backend
     try:
         a.reset(trigger)
     except DescriptorError as exc:
@@ -102,7 +106,8 @@ def test_torch_equals_numpy_on_random_batches(task, example, variant, data, n):
         assert other.value.rejection.codes == exc.rejection.codes
         return
     b.reset(tensors(trigger))
-    assert b._xp.name == "torch" and a._xp.name == "numpy"
+    assert b.io_backend.name == "torch" and a.io_backend.name == "numpy"
+    assert b._xp.name == ("torch" if backend == "torch" else "numpy")  # the kernels that ran
     state = trigger
     for t in range(3):
         nxt = stack([data.draw(states(task, coords=EXTREME)) for _ in range(n)])
