@@ -12,10 +12,11 @@ print where recospec's time goes). It prints a table of absolute numbers and rat
 (d) ``check`` throughput over 10,000 descriptors (in-process, on JSON strings), and the cold
     start of ``python -m recospec check`` on one file (goal from the issue: well under 0.5 s).
 
-The reward is soda_can_disposal / fallen_can_on_table, variant M4, stage transport, so both
-gates are live: dist(gripper, can) gated by not holding(can), grasp(gripper, can) ungated,
-place(can, trash_can) gated by grasp_before_place(can), and the four action penalties. The
-hand-written version has the same terms, the same safe division (|d| < 1e-9 divides by
+The reward is soda_can_disposal / fallen_can_on_table, variant M4, from stage transport, with
+its stage machine: dist(gripper, can) off from transport on, grasp(gripper, can) off in
+release, place(can, trash_can) gated by grasp_before_place(can) (latched in release), the
+stage tracked per state (completions checked on every next state; release pays 1), and the
+four action penalties. The hand-written version has the same terms and stage machine, the same safe division (|d| < 1e-9 divides by
 +-1e-9), the same clipping to [-1e12, 1e12] with NaN -> 0, and the same order of summation;
 before anything is timed the script asserts that both give the same rewards on the data.
 
@@ -77,14 +78,45 @@ def _clean(x: float) -> float:
     return min(max(x, -BIG), BIG)
 
 
+# The failure's stage machine (specs/soda_can_disposal.reco, fallen_can_on_table): stages
+# reach, grasp, transport, release (4 = done), tracked from the descriptor's stage; dist is off
+# in transport and release, grasp off in release, place gated by holding(can) until release and
+# by latched(holding(can)) in it; completing release pays 1; every term is off once done.
+REACH, GRASP, TRANSPORT, RELEASE, DONE = range(5)
+PAID = (0.0, 0.0, 0.0, 0.0, 1.0)  # paid before each stage (release pays 1)
+RADIUS, HEIGHT, NEAR = 0.11, 0.3, 0.04  # the trash can's radius and height; near's 4 cm
+
+
 class HandWrittenStep:
-    """fallen_can_on_table, M4, stage transport, one state at a time, numpy as users write it."""
+    """fallen_can_on_table, M4, from stage transport, one state at a time, numpy as users
+    write it."""
 
     def reset(self, trigger: dict) -> None:
         p = trigger["pos"]
         self.d0_dist = np.linalg.norm(np.asarray(p["gripper"]) - np.asarray(p[CAN]))
         self.d0_place = np.linalg.norm(np.asarray(p[CAN]) - np.asarray(p["trash_can"]))
         self.prev = None
+        self.seen = float(trigger["grasp"]["gripper"][CAN]) > 0.5  # latched(holding(can))
+        self.u = self._advance(TRANSPORT, trigger)
+
+    @staticmethod
+    def _done(u: int, s: dict) -> bool:
+        p = s["pos"]
+        g, c, t = np.asarray(p["gripper"]), np.asarray(p[CAN]), np.asarray(p["trash_can"])
+        holding = float(s["grasp"]["gripper"][CAN]) > 0.5
+        if u == REACH:
+            return bool(np.linalg.norm(g - c) < NEAR) or holding
+        if u == GRASP:
+            return holding
+        over = np.hypot(c[0] - t[0], c[1] - t[1]) < RADIUS
+        if u == TRANSPORT:
+            return bool(over)
+        return bool(over and t[2] - 0.05 < c[2] < t[2] + HEIGHT) and not holding
+
+    def _advance(self, u: int, s: dict) -> int:
+        while u < DONE and self._done(u, s):
+            u += 1
+        return u
 
     def _potentials(self, s: dict):
         p = s["pos"]
@@ -95,13 +127,18 @@ class HandWrittenStep:
         return dist, _clean(q), place, q > 0.5
 
     def __call__(self, s: dict, a, s2: dict):
+        u = self.u
+        nu = self._advance(u, s2)
         dist, grasp, place, holding = self._potentials(s)
-        dist2, grasp2, place2, _ = self._potentials(s2)
+        dist2, grasp2, place2, holding2 = self._potentials(s2)
+        place_gate = holding if u < RELEASE else (self.seen or holding) if u == RELEASE else False
         terms = {
-            "dist": (0.0 if holding else 1.0) * (dist2 - dist),  # transport: not holding(can)
-            "grasp": grasp2 - grasp,
-            "place": (1.0 if holding else 0.0) * (place2 - place),  # grasp_before_place(can)
+            "dist": (1.0 if u < TRANSPORT else 0.0) * (dist2 - dist),
+            "grasp": (1.0 if u < RELEASE else 0.0) * (grasp2 - grasp),
+            "place": (1.0 if place_gate else 0.0) * (place2 - place),
         }
+        self.seen = self.seen or holding2
+        self.u = nu
         a = np.asarray(a, dtype=np.float64)
         prev = self.prev if self.prev is not None else np.zeros_like(a)
         self.prev = a.copy()
@@ -112,7 +149,7 @@ class HandWrittenStep:
             "action_delta": _clean(ACTION_DELTA * np.sum(np.abs(diff))),
             "sign_flip": _clean(SIGN_FLIP * np.sum(a * prev < 0)),
         }
-        total = terms["dist"] + terms["grasp"] + terms["place"]
+        total = terms["dist"] + terms["grasp"] + terms["place"] + (PAID[nu] - PAID[u])
         for value in penalties.values():
             total -= value
         return _clean(total), terms, penalties
@@ -127,7 +164,9 @@ def _clean_v(x: np.ndarray) -> np.ndarray:
 
 
 class HandWrittenBatch:
-    """The same reward over a batch: every value has a leading dimension N."""
+    """The same reward over a batch: every value has a leading dimension N, a stage per row."""
+
+    PAID = np.asarray(PAID)
 
     @staticmethod
     def norm(d: np.ndarray) -> np.ndarray:
@@ -138,6 +177,27 @@ class HandWrittenBatch:
         self.d0_dist = self.norm(p["gripper"] - p[CAN])
         self.d0_place = self.norm(p[CAN] - p["trash_can"])
         self.prev = None
+        self.seen = trigger["grasp"]["gripper"][CAN] > 0.5
+        self.u = self._advance(np.full(len(self.d0_dist), TRANSPORT), trigger)
+
+    def _advance(self, u: np.ndarray, s: dict) -> np.ndarray:
+        p = s["pos"]
+        g, c, t = p["gripper"], p[CAN], p["trash_can"]
+        holding = s["grasp"]["gripper"][CAN] > 0.5
+        for stage in range(DONE):  # ascending: a row may complete several stages at once
+            here = u == stage
+            if not here.any():
+                continue
+            if stage == REACH:
+                done = (self.norm(g - c) < NEAR) | holding
+            elif stage == GRASP:
+                done = holding
+            else:
+                over = np.hypot(c[:, 0] - t[:, 0], c[:, 1] - t[:, 1]) < RADIUS
+                done = over if stage == TRANSPORT else (
+                    over & (c[:, 2] < t[:, 2] + HEIGHT) & (c[:, 2] > t[:, 2] - 0.05) & ~holding)
+            u = np.where(here & done, stage + 1, u)
+        return u
 
     def _potentials(self, s: dict):
         p = s["pos"]
@@ -148,13 +208,18 @@ class HandWrittenBatch:
         return dist, _clean_v(q), place, q > 0.5
 
     def __call__(self, s: dict, a: np.ndarray, s2: dict):
+        u = self.u
+        nu = self._advance(u, s2)
         dist, grasp, place, holding = self._potentials(s)
-        dist2, grasp2, place2, _ = self._potentials(s2)
+        dist2, grasp2, place2, holding2 = self._potentials(s2)
+        place_gate = np.where(u < RELEASE, holding, (u == RELEASE) & (self.seen | holding))
         terms = {
-            "dist": (~holding) * (dist2 - dist),
-            "grasp": grasp2 - grasp,
-            "place": holding * (place2 - place),
+            "dist": (u < TRANSPORT) * (dist2 - dist),
+            "grasp": (u < RELEASE) * (grasp2 - grasp),
+            "place": place_gate * (place2 - place),
         }
+        self.seen = self.seen | holding2
+        self.u = nu
         prev = self.prev if self.prev is not None else np.zeros_like(a)
         self.prev = a.copy()
         diff = a - prev
@@ -164,7 +229,7 @@ class HandWrittenBatch:
             "action_delta": _clean_v(ACTION_DELTA * np.sum(np.abs(diff), axis=1)),
             "sign_flip": _clean_v(SIGN_FLIP * np.sum(a * prev < 0, axis=1)),
         }
-        total = terms["dist"] + terms["grasp"] + terms["place"]
+        total = terms["dist"] + terms["grasp"] + terms["place"] + (self.PAID[nu] - self.PAID[u])
         for value in penalties.values():
             total = total - value
         return _clean_v(total), terms, penalties

@@ -13,6 +13,7 @@ from collections.abc import Mapping
 from dataclasses import dataclass
 from typing import Any, Literal
 
+from recospec.compiler.binding_memo import BINDINGS, BoundReward, binding_key
 from recospec.compiler.fingerprint import plan_fingerprint
 from recospec.compiler.hints import closest_entities, role_hint
 from recospec.compiler.plan import CheckResult, Plan, StageGate, TermPlan, check_gamma
@@ -97,6 +98,7 @@ class _Compilation:
         self.variant = variant
         self.gamma = gamma
         self.reasons: list[Reason] = []
+        self._memo: BoundReward | None = None
         self.notes: list[str] = []
         self.listed: dict[str, int] = {}  # reasons of each code in self.reasons
         self.unlisted: dict[str, list[str]] = {}  # code -> fields past MAX_REASONS_PER_CODE
@@ -137,8 +139,8 @@ class _Compilation:
         if failure is not None and stage is not None and mask is not None and (
             complete or d.entities is not None
         ):
-            roles, terms = self.bind_terms(task, failure, stage, mask, pool, labels, vocab)
-            stages, completions, pays = self.stage_machine(failure, stage)
+            roles, terms, stages, completions, pays = self.bound_reward(
+                task, failure, stage, mask, pool, labels, vocab)
         if self.reasons or not complete:
             desc = self.desc if complete else None
             return CheckResult(None, self.rejection(task.name), desc)
@@ -162,8 +164,30 @@ class _Compilation:
             notes=tuple(self.notes),
         )
         # the plan is this compilation's own until returned: it gets its fingerprint in place
-        object.__setattr__(plan, "fingerprint", plan_fingerprint(self.spec, plan))
+        memo = self._memo
+        if memo is not None and memo.fingerprint is None:
+            memo.fingerprint = plan_fingerprint(self.spec, plan)
+        fingerprint = memo.fingerprint if memo is not None else plan_fingerprint(self.spec, plan)
+        object.__setattr__(plan, "fingerprint", fingerprint)
         return CheckResult(plan, None, self.desc)
+
+    # steps 5-8 as one pure function of their inputs, remembered (compiler/binding_memo.py)
+    def bound_reward(self, task, failure, stage, mask, pool, labels, vocab):
+        key = binding_key(self.desc, task, failure, stage, self.variant, self.gamma)
+        memo = BINDINGS.get(self.spec, key) if not self.reasons else None
+        if memo is not None:
+            self.reasons, self.unlisted = list(memo.reasons), dict(memo.unlisted)
+            self.notes += memo.notes
+            self._memo = memo
+            roles, *rest = memo.result
+            return (dict(roles), *rest)  # a plan's own dict, as a fresh compilation gives
+        before, notes = bool(self.reasons), len(self.notes)
+        roles, terms = self.bind_terms(task, failure, stage, mask, pool, labels, vocab)
+        result = (roles, terms, *self.stage_machine(failure, stage))
+        if not before:  # a memo replays reasons only where bind_terms made them all
+            self._memo = BINDINGS.put(self.spec, key, BoundReward(
+                result, tuple(self.reasons), dict(self.unlisted), tuple(self.notes[notes:])))
+        return result
 
     # step 0: the task
     def find_task(self) -> ir.TaskDecl | None:

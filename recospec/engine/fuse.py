@@ -119,7 +119,23 @@ def fuse(items: Sequence[Bound | float], wrap: Callable | None = None) -> Callab
     body = "\n".join(w.lines)
     source = f"def fused(v):\n{body}\n    return [{', '.join(results)}]\n"
     namespace = dict(w.names)
-    exec(compile(source, "<recospec fused>", "exec"), namespace)  # noqa: S102 - our own code
+    exec(_compiled(source), namespace)  # noqa: S102 - our own code
     fused = namespace["fused"]
     fused.source = source
     return fused
+
+
+_CODE: dict[str, object] = {}
+
+
+def _compiled(source: str):
+    """The code object of a generated source, compiled once: what differs between rewards of
+    one shape (entities, at_trigger slots, constants that are not plain floats) is in the
+    function's globals, not its text, so the same text recurs across role assignments and
+    descriptors, and Python's compile was most of building a reward."""
+    code = _CODE.get(source)
+    if code is None:
+        if len(_CODE) >= 4096:
+            _CODE.clear()
+        code = _CODE[source] = compile(source, "<recospec fused>", "exec")
+    return code

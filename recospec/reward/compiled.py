@@ -89,7 +89,9 @@ class CompiledReward:
         self._probes = [Bundle(spec, self.task, plan, a, SCALAR) for a in self._candidates[:64]]
         self.requirements = self._union_requirements()
         self._groups: list[tuple[Any, Bundle]] = []  # (rows or None for all, bundle)
-        self._bundles: dict[tuple, Bundle] = {}
+        # the probes are the single-state bundles of their assignments: not bound again
+        self._bundles: dict[tuple, Bundle] = {
+            (tuple(sorted(a.items())), SCALAR.name): b for a, b in zip(self._candidates, self._probes)}
         self._batched: bool | None = None
         self._trigger: Mapping | None = None
         self._stream: Any = None  # step(): the last state (or its view and potentials)
