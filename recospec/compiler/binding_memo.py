@@ -14,6 +14,7 @@ from dataclasses import dataclass, field
 from typing import Any
 
 MAX_ENTRIES = 1024
+MAX_SPECS = 16  # specs held alive by the memo (a spec built per call must not pile up)
 
 
 @dataclass
@@ -60,10 +61,12 @@ class _Bindings:
     def put(self, spec, key, value: BoundReward) -> BoundReward | None:
         if key is None:
             return None
-        if self._size >= MAX_ENTRIES:
-            self.clear()
         held = self._specs.get(id(spec))
-        if held is None or held[0] is not spec:
+        fresh = held is None or held[0] is not spec
+        if self._size >= MAX_ENTRIES or (fresh and len(self._specs) >= MAX_SPECS):
+            self.clear()
+            fresh = True
+        if fresh:
             held = self._specs[id(spec)] = (spec, {})  # the spec kept alive: its id stays its own
         held[1][key] = value
         self._size += 1
