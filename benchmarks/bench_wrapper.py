@@ -3,7 +3,7 @@
 Run: ``python benchmarks/bench_wrapper.py [--steps 2000] [--repeats 3] [--num-envs 8]``
 
 1. FetchPickAndPlace-v4, one env: plain vs ``RecoRewardWrapper`` (MuJoCo adapter and
-   observation adapter), on the same seeded actions, the variants interleaved step by step so
+   observation adapter, each with the full ``info`` and with ``info="total"``), on the same seeded actions, the variants interleaved step by step so
    that drift in machine load hits every variant alike. The goal is a wrapper overhead under
    2%. Printed with a per-step breakdown (adapter state, reward call).
 2. Batched reward evaluation on a ``SyncVectorEnv`` of N copies: one batched call per step vs N
@@ -80,9 +80,12 @@ class _Clock(gym.Wrapper):
 def inside(args, steps: np.ndarray) -> None:
     """The wrapper's own time per step, measured around the inner step in the same calls."""
     print("\nthe wrapper's own share of each wrapped step (same calls, no cross-env noise):")
-    for name, make_adapter in (("MuJoCo adapter", fetch_mujoco_adapter), ("obs adapter", fetch_obs_adapter)):
+    for name, make_adapter, info in (("MuJoCo adapter", fetch_mujoco_adapter, "terms"),
+                                     ("obs adapter", fetch_obs_adapter, "terms"),
+                                     ("MuJoCo, total", fetch_mujoco_adapter, "total"),
+                                     ("obs, total", fetch_obs_adapter, "total")):
         clock = _Clock(gym.make(ENV))
-        env = RecoRewardWrapper(clock, reward(), make_adapter())
+        env = RecoRewardWrapper(clock, reward(), make_adapter(), info=info)
         env.reset(seed=0)
         start = time.perf_counter()
         for a in steps:
@@ -100,6 +103,10 @@ def single_env(args) -> None:
         "plain": gym.make(ENV),
         "wrapped (MuJoCo adapter)": RecoRewardWrapper(gym.make(ENV), reward(), fetch_mujoco_adapter()),
         "wrapped (obs adapter)": RecoRewardWrapper(gym.make(ENV), reward(), fetch_obs_adapter()),
+        "wrapped (MuJoCo, info=total)": RecoRewardWrapper(gym.make(ENV), reward(),
+                                                          fetch_mujoco_adapter(), info="total"),
+        "wrapped (obs, info=total)": RecoRewardWrapper(gym.make(ENV), reward(), fetch_obs_adapter(),
+                                                       info="total"),
     }
     steps = np.random.default_rng(0).uniform(-1, 1, (args.steps, 4)).astype(np.float32)
     timed_steps(variants, steps[:200])  # warm-up
@@ -155,6 +162,10 @@ def vector_env(args) -> None:
         "plain": make_vec(),
         "wrapped (MuJoCo adapter)": RecoRewardVectorWrapper(make_vec(), reward(), fetch_mujoco_adapter()),
         "wrapped (obs adapter)": RecoRewardVectorWrapper(make_vec(), reward(), fetch_obs_adapter()),
+        "wrapped (MuJoCo, info=total)": RecoRewardVectorWrapper(
+            make_vec(), reward(), fetch_mujoco_adapter(), info="total"),
+        "wrapped (obs, info=total)": RecoRewardVectorWrapper(
+            make_vec(), reward(), fetch_obs_adapter(), info="total"),
     }
     times: dict[str, list[float]] = {name: [] for name in variants}
     for _ in range(args.repeats):

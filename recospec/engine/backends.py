@@ -33,9 +33,27 @@ EPS = 1e-9  # |denominator| below this divides by +-EPS instead (zero normalizer
 BIG = 1e12  # potentials and penalties are clipped to [-BIG, BIG]; NaN becomes 0
 
 
-class _Scalar:
+class _Singleton:
+    """A backend is one object per process: the reward compares backends by identity, so a
+    copy (``copy.deepcopy`` of a reward, as ``env.spec.make()`` does) or a pickle gives the
+    same object back."""
+
+    _global = ""  # the module-level name of the one instance
+
+    def __copy__(self):
+        return self
+
+    def __deepcopy__(self, memo):
+        return self
+
+    def __reduce__(self):
+        return self._global
+
+
+class _Scalar(_Singleton):
     batched = False
     name = "python"
+    _global = "SCALAR"
 
     @staticmethod
     @inline(f"({{0}} / {{1}} if {{1}} >= {EPS!r} or {{1}} <= {-EPS!r} else {{_div}}({{0}}, {{1}}))")
@@ -103,7 +121,7 @@ _Scalar.div.uses = {"_div": _Scalar.div}
 _Scalar.sanitize.uses = {"_sanitize": _Scalar.sanitize}
 
 
-class _Array:
+class _Array(_Singleton):
     """numpy batches: every value an array with a leading dimension N (or a constant).
 
     Beside the closures' operations, a batched backend gives the reward what it needs to hold
@@ -113,6 +131,7 @@ class _Array:
 
     batched = True
     name = "numpy"
+    _global = "ARRAY"
 
     @staticmethod
     def div(a, b):

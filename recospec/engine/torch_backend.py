@@ -18,7 +18,7 @@ import math
 import sys
 from typing import Any
 
-from recospec.engine.backends import ARRAY, BIG, EPS, ShapeError
+from recospec.engine.backends import ARRAY, BIG, EPS, ShapeError, _Singleton
 
 _TORCH: Any = None  # the module, once imported
 _TENSOR: Any = None
@@ -54,9 +54,10 @@ def _plain(x):
     return x.item() if hasattr(x, "item") and getattr(x, "ndim", 0) == 0 else x
 
 
-class _Torch:
+class _Torch(_Singleton):
     batched = True
     name = "torch"
+    _global = "TORCH"
 
     # ---- the closures' operations -----------------------------------------------------------
     # Constants (Python numbers) follow the numpy backend exactly, as Python values; a tensor

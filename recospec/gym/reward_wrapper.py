@@ -27,6 +27,7 @@ from recospec.errors import UsageError
 from recospec.gym.adapter import Adapter
 
 TRIGGERS = ("reset", "manual")
+INFO = ("terms", "total")  # what each step puts into info (docs/gym.md, "info")
 
 
 def action_as_residual(action: Any) -> np.ndarray:
@@ -51,6 +52,9 @@ class RecoRewardWrapper(gym.Wrapper, gym.utils.RecordConstructorArgs):
         residual: maps the step's action to the residual action a_r that the action penalties
             read (default: the action itself, as when this wraps a residual env); ``None``
             turns the action penalties off.
+        info: ``"terms"`` (default) puts every term and penalty into ``info``; ``"total"`` only
+            the total and the stage, the cheaper step: the whole breakdown of the last step
+            stays one call away, ``env.last_output.as_info()``.
 
     ``info`` gains ``reco/total`` (the returned reward), ``reco/term/<k>/{delta,gate,
     contribution}``, ``reco/penalty/<name>``, ``reco/env_reward`` (what the env returned) and
@@ -70,15 +74,19 @@ class RecoRewardWrapper(gym.Wrapper, gym.utils.RecordConstructorArgs):
         trigger: str = "reset",
         residual: Callable[[Any], Any] | None = action_as_residual,
         prefix: str = "reco",
+        info: str = "terms",
     ):
         if trigger not in TRIGGERS:
             raise UsageError(f"expected trigger in {TRIGGERS}, found {trigger!r}")
+        if info not in INFO:
+            raise UsageError(f"expected info in {INFO}, found {info!r}")
         if not hasattr(reward, "requirements") or not callable(reward):
             raise UsageError(
                 f"expected a CompiledReward (recospec.compile_descriptor), found {type(reward).__name__}"
             )
         gym.utils.RecordConstructorArgs.__init__(
-            self, reward=reward, adapter=adapter, trigger=trigger, residual=residual, prefix=prefix
+            self, reward=reward, adapter=adapter, trigger=trigger, residual=residual, prefix=prefix,
+            info=info,
         )
         gym.Wrapper.__init__(self, env)
         self.compiled = reward
@@ -92,6 +100,9 @@ class RecoRewardWrapper(gym.Wrapper, gym.utils.RecordConstructorArgs):
         self._read_view = getattr(adapter, "view", None)
         self._active = False
         self._keys = (f"{prefix}/env_reward", f"{prefix}/active")
+        self.info_level = info
+        self._total_keys = (f"{prefix}/total", f"{prefix}/stage", f"{prefix}/stage_reward")
+        self.last_output = None  # the RewardOutput of the last step (None before the first)
 
     @property
     def state(self) -> dict | None:
@@ -143,5 +154,12 @@ class RecoRewardWrapper(gym.Wrapper, gym.utils.RecordConstructorArgs):
             out = self.compiled.step_view(a_r, self._view)
         else:
             out = self.compiled.step(a_r, self._state)
-        info.update(out.as_info(self.prefix))
+        self.last_output = out
+        if self.info_level == "terms":
+            info.update(out.as_info(self.prefix))
+        else:
+            total_key, stage_key, paid_key = self._total_keys
+            info[total_key] = out.total
+            if out.next_stage is not None:
+                info[stage_key], info[paid_key] = out.next_stage, out.stage_reward
         return obs, float(out.total), terminated, truncated, info

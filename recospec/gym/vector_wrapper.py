@@ -31,7 +31,7 @@ from recospec.engine.state import merge_rows as merge_state_rows
 from recospec.engine.torch_backend import is_tensor
 from recospec.errors import UsageError
 from recospec.gym.adapter import Adapter, stack_states
-from recospec.gym.reward_wrapper import action_as_residual
+from recospec.gym.reward_wrapper import INFO, action_as_residual
 
 
 def merge_rows(old: dict, new: dict, rows) -> dict:
@@ -56,8 +56,13 @@ class RecoRewardVectorWrapper(VectorWrapper):
         *,
         residual: Callable[[Any], Any] | None = action_as_residual,
         prefix: str = "reco",
+        info: str = "terms",
     ):
+        if info not in INFO:
+            raise UsageError(f"expected info in {INFO}, found {info!r}")
         super().__init__(env)
+        self.info_level = info
+        self.last_output = None
         self.compiled = reward
         self.adapter = adapter
         self.residual = residual
@@ -129,7 +134,14 @@ class RecoRewardVectorWrapper(VectorWrapper):
         a_r = None if self.residual is None else self.residual(actions)
         out = self.compiled.step(a_r, end_state)
         rewards = xp.copy(out.total)
-        extra = out.as_info(self.prefix)
+        self.last_output = out
+        if self.info_level == "terms":
+            extra = out.as_info(self.prefix)
+        elif out.next_stage is not None:
+            extra = {f"{self.prefix}/stage": out.next_stage,
+                     f"{self.prefix}/stage_reward": out.stage_reward}
+        else:
+            extra = {}
         valid = xp.bools(xp.ones(self.num_envs, rewards))
         if restarted is not None and bool(restarted.any()):
             rewards[restarted] = 0.0

@@ -206,3 +206,27 @@ def test_rendering_is_the_wrapped_envs(fetch_descriptor):
     done = subprocess.run([sys.executable, "-c", script], check=False, env=env, capture_output=True,
                           text=True, timeout=120)
     assert done.returncode == 0 and "frames equal" in done.stdout, done.stderr[-2000:]
+
+
+def test_info_total_gives_the_same_rewards_and_keeps_the_breakdown_one_call_away(
+        fetch_make, compile_fetch):
+    env_id = "FetchPickAndPlace-v4"
+    full = RecoRewardWrapper(fetch_make(env_id), compile_fetch(env_id), fetch_mujoco_adapter())
+    lean = RecoRewardWrapper(fetch_make(env_id), compile_fetch(env_id), fetch_mujoco_adapter(),
+                             info="total")
+    assert lean.last_output is None
+    full.reset(seed=5)
+    lean.reset(seed=5)
+    for a in actions(5, 15):
+        _, r_full, _, _, info_full = full.step(a)
+        _, r_lean, _, _, info_lean = lean.step(a)
+        assert r_lean == r_full
+        assert not any(k.startswith(("reco/term/", "reco/penalty/")) for k in info_lean)
+        assert info_lean["reco/total"] == r_lean and "reco/env_reward" in info_lean
+        assert info_lean["reco/stage"] == info_full["reco/stage"]
+        assert lean.last_output.as_info() == {k: v for k, v in info_full.items()
+                                              if k.startswith("reco/") and k not in (
+                                                  "reco/env_reward", "reco/active")}
+    with pytest.raises(UsageError, match="info"):
+        RecoRewardWrapper(fetch_make(env_id), compile_fetch(env_id), fetch_mujoco_adapter(),
+                          info="everything")

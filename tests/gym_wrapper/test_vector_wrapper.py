@@ -137,3 +137,21 @@ def test_step_before_reset_is_a_usage_error(fetch_make, compile_fetch):
                                    fetch_obs_adapter())
     with pytest.raises(UsageError, match="reset"):
         venv.step(actions(1, 3)[0])
+
+
+def test_info_total_gives_the_same_rewards_without_the_term_arrays(fetch_make, compile_fetch):
+    def make(info):
+        venv = gym.make_vec(ENV, num_envs=len(SEEDS), vectorization_mode="sync")
+        return RecoRewardVectorWrapper(venv, compile_fetch(ENV), fetch_obs_adapter(), info=info)
+
+    steps = actions(12, len(SEEDS))
+    full, full_infos = run_vector(make("terms"), steps)
+    lean_env = make("total")
+    lean, lean_infos = run_vector(lean_env, steps)
+    np.testing.assert_array_equal(full, lean)
+    for a, b in zip(full_infos, lean_infos):
+        assert not any(k.startswith(("reco/term/", "reco/penalty/")) for k in b)
+        np.testing.assert_array_equal(a["reco/total"], b["reco/total"])
+    assert lean_env.last_output is not None
+    with pytest.raises(UsageError, match="info"):
+        make("everything")
