@@ -9,7 +9,9 @@ print where recospec's time goes). It prints a table of absolute numbers and rat
     hand (goal: at least 0.8 of its throughput);
 (c) compile latency per descriptor: ``recospec.compiler.check`` on the JSON text plus
     ``CompiledReward`` construction, for every accepted example of the three tasks;
-(d) ``check`` throughput over 10,000 descriptors (in-process, on JSON strings), and the cold
+(d) ``check`` throughput over 10,000 descriptors (in-process, on JSON strings; the shipped
+    examples cycled, so repeats meet the binding memo as a VLM's repeated answers do, and
+    again with the memo cleared before every check), and the cold
     start of ``python -m recospec check`` on one file (goal from the issue: well under 0.5 s).
 
 The reward is soda_can_disposal / fallen_can_on_table, variant M4, from stage transport, with
@@ -41,6 +43,7 @@ from pathlib import Path
 import numpy as np
 
 from recospec.compiler.algorithm import check
+from recospec.compiler.binding_memo import BINDINGS
 from recospec.lang.specindex import spec_for
 from recospec.reward.compiled import CompiledReward
 from recospec.reward.settle import compile_descriptor
@@ -398,8 +401,14 @@ def bench_throughput(specs: dict, n: int, repeats: int) -> dict:
         for spec, text in corpus:
             check(spec, text)
 
-    t = alternate({"check": run}, repeats)[0]["check"]
-    return {"n": n, "rate": n / t, "per": t / n, "accepted": accepted}
+    def run_unremembered():  # every descriptor new to the binding memo (compiler/binding_memo.py)
+        for spec, text in corpus:
+            BINDINGS.clear()
+            check(spec, text)
+
+    t = alternate({"check": run, "cold": run_unremembered}, repeats)[0]
+    return {"n": n, "rate": n / t["check"], "per": t["check"] / n, "accepted": accepted,
+            "cold": n / t["cold"]}
 
 
 def bench_cold_start(runs: int) -> dict:
@@ -492,7 +501,10 @@ def main(argv: list[str] | None = None) -> int:
         ("    of which check / CompiledReward", f"{fmt_time(c['check'])} / {fmt_time(c['build'])}",
          "-", "-", "-"),
         (f"(d) check throughput ({d['n']:,} JSON strings, {d['accepted']:,} accepted)",
-         fmt_rate(d["rate"], "desc"), "-", f"{fmt_time(d['per'])} each", "-"),
+         fmt_rate(d["rate"], "desc"), "-", f"{fmt_time(d['per'])} each",
+         ">= 10k/s: " + verdict(d["rate"] >= 10_000, f"{d['rate'] / 1000:.1f}k/s")),
+        ("    the same, binding memo cleared before every check", fmt_rate(d["cold"], "desc"), "-",
+         "-", "-"),
         (f"    CLI cold start, python -m recospec check (median of {e['runs']})", fmt_time(e["cli"]),
          f"python -c pass: {fmt_time(e['python'])}", f"{e['cli'] - e['python']:.3f} s over bare python",
          "< 0.5 s: " + verdict(e["cli"] < 0.5, f"{e['cli']:.2f} s")),
