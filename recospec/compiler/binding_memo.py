@@ -31,13 +31,13 @@ class BoundReward:
 
 def binding_key(desc: Any, task, failure, stage: str, variant: str, gamma: float):
     """Everything the binding steps read, as a hashable key (None when a value is not
-    hashable). Mask entries keep their type: ``true`` and ``1`` select alike but are shown
-    as given in a reason."""
+    hashable). Mask entries keep their type and spelling (``repr``): ``true``, ``1`` and ``1.0``
+    select alike, as do ``0.0`` and ``-0.0``, but a reason shows them as given."""
     entities = desc.entities
     mask = desc.reward_mask
     key = (task.name, failure.name, stage, variant, gamma,
            None if entities is None else tuple(entities),
-           None if mask is None else tuple((type(v).__name__, v) for v in mask))
+           None if mask is None else tuple((type(v).__name__, repr(v)) for v in mask))
     try:
         hash(key)
     except TypeError:

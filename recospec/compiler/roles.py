@@ -27,7 +27,6 @@ from recospec.engine.closures import Grounder
 from recospec.engine.state import make_view
 from recospec.lang import ir
 from recospec.lang.analysis import reads_state
-from recospec.lang.lint.walk import nodes
 from recospec.lang.memo import by_identity
 
 MAX_ASSIGNMENTS = 10_000
@@ -99,9 +98,14 @@ def _static_verdicts(spec: ir.Spec, task: ir.TaskDecl) -> dict:
 
 def _refs(expr: ir.Expr | None) -> set[str]:
     """Every plain name referenced in an expression (roles among them)."""
-    if expr is None:
-        return set()
-    return {e.name for e in nodes(expr) if isinstance(e, ir.Ref)}
+    names: set[str] = set()
+    stack = [] if expr is None else [expr]
+    while stack:  # without recursion, as lang/lint/walk.py (not imported: the linter is heavy)
+        node = stack.pop()
+        if isinstance(node, ir.Ref):
+            names.add(node.name)
+        stack.extend(ir.children(node))
+    return names
 
 
 @by_identity()

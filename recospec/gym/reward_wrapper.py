@@ -125,6 +125,7 @@ class RecoRewardWrapper(gym.Wrapper, gym.utils.RecordConstructorArgs):
         self._state = self.adapter.state(self.env, obs)
         self._view = None
         self._active = False
+        self.last_output = None
         if self.trigger_mode == "reset":
             self.trigger()
         return obs, {**info, f"{self.prefix}/active": self._active}

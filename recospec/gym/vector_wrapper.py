@@ -109,6 +109,7 @@ class RecoRewardVectorWrapper(VectorWrapper):
             self._ended[rows] = False
         else:
             self._trigger = self._state = state
+            self.last_output = None
             self.compiled.reset(state)
             xp = self._xp = self.compiled.io_backend  # numpy, or torch for states of tensors
             self._ended = xp.bools(xp.zeros(self.num_envs, self.compiled.io_device))
@@ -159,6 +160,7 @@ class RecoRewardVectorWrapper(VectorWrapper):
             info[f"_{key}"] = valid
         info[f"_{self.prefix}/env_reward"] = valid
         info[f"{self.prefix}/total"] = rewards
+        info[f"_{self.prefix}/total"] = valid
         return obs, rewards, terminated, truncated, info
 
     def _final_obs(self, obs, info, done: np.ndarray):

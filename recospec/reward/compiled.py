@@ -100,6 +100,12 @@ class CompiledReward:
         if not self._needs_trigger:
             self._install(None)
 
+    def __deepcopy__(self, memo) -> CompiledReward:
+        """The same reward, built anew and not yet reset (as ``env.spec.make()`` wants for a new
+        env): its functions hold their own at_trigger slots and memories, where a field-by-field
+        copy would share the generated functions, and with them the original's slots."""
+        return CompiledReward(self.spec, self.plan, backend=self.backend, device=self.device)
+
     # ---- construction -------------------------------------------------------------------
 
     def _candidate_assignments(self) -> list[dict[str, str]]:

@@ -67,3 +67,15 @@ def test_the_memo_holds_a_bounded_number_of_specs():
     for _ in range(binding_memo.MAX_SPECS + 5):
         check(load_spec(ROOT / "specs" / "soda_can_disposal.reco"), text)  # a new spec each time
     assert len(binding_memo.BINDINGS._specs) <= binding_memo.MAX_SPECS
+
+
+def test_a_reason_shows_the_mask_as_written_even_after_an_equal_mask():
+    spec = spec_for("soda_can_disposal")
+    path = ROOT / "examples" / "descriptors" / "soda_can_disposal" / "accepted_fallen_can_on_table.json"
+    desc = json.loads(path.read_text(encoding="utf-8"))
+    shown = []
+    for zero in (0.0, -0.0):
+        desc["reward_mask"] = [zero] * 4
+        result = check(spec, json.dumps(desc))
+        shown.append([r.value for r in result.rejection.reasons if r.code == "empty_reward"])
+    assert repr(shown[0]) == "[[0.0, 0.0, 0.0, 0.0]]" and repr(shown[1]) == "[[-0.0, -0.0, -0.0, -0.0]]"

@@ -50,6 +50,9 @@ def test_the_env_rebuilds_from_its_spec_with_its_own_reward(wrapped):
     assert isinstance(rebuilt, RecoRewardWrapper) and rebuilt.compiled is not wrapped.compiled
     assert rebuilt.compiled.fingerprint == wrapped.compiled.fingerprint
     rebuilt.reset(seed=0)
+    wrapped.reset(seed=0)
+    for a in actions(0, 5):  # its own normalizers: the same rewards as the original's
+        assert rebuilt.step(a)[1] == wrapped.step(a)[1]
     rebuilt.close()
 
 
