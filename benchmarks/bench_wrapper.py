@@ -98,6 +98,33 @@ def inside(args, steps: np.ndarray) -> None:
               f"{own / len(steps) * 1e6:5.1f} us per step: {100 * own / clock.seconds:.2f}% on top")
 
 
+def alternating(steps: np.ndarray) -> None:
+    """One env, stepped wrapped and unwrapped in turn: both kinds of step meet the same caches
+    (the interleaved table above steps five envs in turn, so every step there starts cold)."""
+    print("\none env, wrapped and inner steps alternated on it (median and mean of the differences):")
+    for name, make_adapter, info in (("MuJoCo adapter", fetch_mujoco_adapter, "terms"),
+                                     ("obs adapter", fetch_obs_adapter, "terms"),
+                                     ("MuJoCo, total", fetch_mujoco_adapter, "total"),
+                                     ("obs, total", fetch_obs_adapter, "total")):
+        env = RecoRewardWrapper(gym.make(ENV), reward(), make_adapter(), info=info)
+        inner, clock = env.env, time.perf_counter
+        wrapped_t, inner_t = np.zeros(len(steps)), np.zeros(len(steps))
+        env.reset(seed=0)
+        for t, a in enumerate(steps):
+            start = clock()
+            _, _, terminated, truncated, _ = env.step(a)
+            middle = clock()
+            inner.step(a)  # the wrapper's view is stale now: the next wrapped step reads anew
+            wrapped_t[t], inner_t[t] = middle - start, clock() - middle
+            if terminated or truncated:
+                env.reset()
+        base = np.median(inner_t)
+        diff = np.median(wrapped_t) - base
+        print(f"  {name:15} inner step {base * 1e6:7.1f} us, wrapped +{diff * 1e6:5.1f} us "
+              f"(median, {100 * diff / base:.2f}%), +{(wrapped_t.mean() - inner_t.mean()) * 1e6:5.1f} us "
+              f"(mean, {100 * (wrapped_t.mean() / inner_t.mean() - 1):.2f}%)")
+
+
 def single_env(args) -> None:
     variants = {
         "plain": gym.make(ENV),
@@ -126,6 +153,7 @@ def single_env(args) -> None:
     print("(overhead: total time vs plain; median: median step time vs plain's)")
     breakdown(variants["wrapped (MuJoCo adapter)"], variants["wrapped (obs adapter)"], steps)
     inside(args, steps)
+    alternating(np.concatenate([steps] * args.repeats))
 
 
 def per_call(fn, n: int = 5000) -> float:
