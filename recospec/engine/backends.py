@@ -222,6 +222,12 @@ class _Array(_Singleton):
         return np.asarray(values, dtype={"float": np.float64, "bool": bool, "int": np.int64}[dtype])
 
     @staticmethod
+    def single_value(u):
+        """The one value every entry of ``u`` holds (an int), or None when they differ."""
+        first = u[0] if len(u) else None
+        return None if first is None or not (u == first).all() else int(first)
+
+    @staticmethod
     def lookup(table, index):
         """``table[index]``: a small table (per stage) read at every row's stage."""
         return table[index]

@@ -183,6 +183,14 @@ class _Torch(_Singleton):
         return torch.tensor(list(values), dtype=kind, device=self._device(like))
 
     @staticmethod
+    def single_value(u):
+        """As numpy's, on the CPU; on a device None (asking would be a device sync)."""
+        if u.device.type != "cpu" or not len(u):
+            return None
+        first = u[0]
+        return int(first) if bool((u == first).all()) else None
+
+    @staticmethod
     def lookup(table, index):
         """``table[index]`` by ``index_select``: about 4x faster than indexing on the CPU."""
         return table.index_select(0, index)

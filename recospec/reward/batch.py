@@ -66,11 +66,11 @@ def _evaluate(reward: CompiledReward, state, action, next_state, cached):
             stream = (next_view, nphis)
         u = u_all if index is None else u_all[index]
         nu = bundle.advance(u, next_view) if stages else u
-        gates = [bundle.gate(t, u, view, size, like) for t in bundle.terms]
+        gates = bundle.gates_batch(u, view, size, like)
         sub_total = xp.zeros(size, like)
         if potential:
             gamma = reward.gamma
-            ngates = [bundle.gate(t, nu, next_view, size, like) for t in bundle.terms]
+            ngates = bundle.gates_batch(nu, next_view, size, like)
             shares = _shares(xp, bundle, u, gates, phis, size, like)
             nshares = _shares(xp, bundle, nu, ngates, nphis, size, like)
             contributions = [xp.sanitize(gamma * nc - c) for c, nc in zip(shares, nshares)]

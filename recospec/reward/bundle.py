@@ -127,6 +127,28 @@ class Bundle:
             out = xp.where(mask, value, out)  # the masks of a term's choices are disjoint
         return out
 
+    def gates_batch(self, u, view: dict, size: int, like=None) -> list:
+        """Every term's gate in stage ``u`` per row of a batch. When every row is in one stage
+        (most steps: a batch moves on together), each term's gate is that stage's, with no
+        per-row selection; the same values as :meth:`gate` gives."""
+        xp = self.backend
+        stage = xp.single_value(u) if self.stages else None
+        if stage is None:
+            return [self.gate(t, u, view, size, like) for t in self.terms]
+        out = []
+        for term in self.terms:
+            if not term.gates:
+                out.append(xp.ones(size, like))
+                continue
+            g = OFF if stage >= self.stages else term.gates[stage]
+            if g is OFF:
+                out.append(xp.zeros(size, like))
+            elif g is None:
+                out.append(xp.ones(size, like))
+            else:
+                out.append(xp.rows(xp.to_float(g.fn(view)), size, like))
+        return out
+
     def _table(self, term: BoundTerm, j: int, stages: tuple[int, ...], xp, like):
         key = (term.name, j, xp.name, str(like))
         table = self._tables.get(key)
