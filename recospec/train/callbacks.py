@@ -21,7 +21,7 @@ from pathlib import Path
 import numpy as np
 from stable_baselines3.common.callbacks import BaseCallback
 
-from recospec.train import checkpoint
+from recospec.train import checkpoint, interrupt
 
 LOGGED_PREFIXES = ("reco/", "episode/")
 _SKIP = ("reco/active", "reco/env_reward")
@@ -63,6 +63,7 @@ class ResumableCheckpoint(BaseCallback):
         return self.last
 
     def _on_step(self) -> bool:
+        interrupt.check()  # a Ctrl-C a finalizer swallowed stops the run here (train/interrupt.py)
         return True
 
 

@@ -108,9 +108,11 @@ def run(args: argparse.Namespace) -> int:
 
         check_start_states(spec, args.task, args.failure)  # a Fetch task: each can be reset into
         if len(configs) == 1 and args.backend == "process":
+            from recospec.train.interrupt import latched
             from recospec.train.trainer import train
 
-            entry = train(configs[0], base=base, device=args.device)
+            with latched():
+                entry = train(configs[0], base=base, device=args.device)
             echo(f"trained {entry.key.label()}: {entry.steps} steps ({entry.learner}) -> "
                  f"{entry.path}")
             return 0
