@@ -137,16 +137,11 @@ class Bundle:
             return [self.gate(t, u, view, size, like) for t in self.terms]
         out = []
         for term in self.terms:
-            if not term.gates:
-                out.append(xp.ones(size, like))
-                continue
-            g = OFF if stage >= self.stages else term.gates[stage]
-            if g is OFF:
-                out.append(xp.zeros(size, like))
-            elif g is None:
-                out.append(xp.ones(size, like))
-            else:
+            g = _gate_entry(term, stage, self.stages)  # the single-state rule: 1.0, 0.0 or a gate
+            if isinstance(g, Bound):
                 out.append(xp.rows(xp.to_float(g.fn(view)), size, like))
+            else:
+                out.append(xp.ones(size, like) if g else xp.zeros(size, like))
         return out
 
     def _table(self, term: BoundTerm, j: int, stages: tuple[int, ...], xp, like):
