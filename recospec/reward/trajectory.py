@@ -164,7 +164,8 @@ def _read_npz(path: Path, arrays: dict) -> Trajectory:
                 table[parts[1]] = column[t]
             else:
                 table.setdefault(parts[1], {})[parts[2]] = column[t]
-        states.append(state)
+        # the same strict check as a JSON Lines state: pos/x/y or contact/gripper are not states
+        states.append(check_state(state, f"{path}: state {t}"))
     actions: list = [None] * (n - 1)
     if "action" in arrays:
         act = arrays["action"]

@@ -13,6 +13,7 @@ import io
 import math
 import os
 import zipfile
+import zlib
 from typing import Any
 
 from recospec.safeio import FileReadError, read_bytes
@@ -51,7 +52,10 @@ def parse_npz(data: bytes, *, member_limit: int, total_limit: int, where: str) -
                     array, nbytes = _read_member(np, member, member_limit, total_limit - total)
             except FileReadError as exc:
                 raise FileReadError(f"{where}: member {name!r}: {exc}") from None
-            except (zipfile.BadZipFile, ValueError, OSError, EOFError) as exc:
+            except (zipfile.BadZipFile, ValueError, OSError, EOFError, zlib.error,
+                    RuntimeError, NotImplementedError) as exc:
+                # RuntimeError: an encrypted member; NotImplementedError: an unknown
+                # compression method; zlib.error: corrupt deflate data
                 raise FileReadError(f"expected .npy members in {where}, found {name!r} "
                                     f"unreadable ({exc})") from None
             total += nbytes

@@ -53,9 +53,11 @@ class ResidualActor:
         if learner not in LEARNERS or not model_path.is_file():
             raise LibraryError(f"expected model.zip and a learner in {sorted(LEARNERS)} in "
                                f"{entry.path}, found {learner!r}")
-        if not isinstance(net_arch, list) or not all(type(w) is int and w > 0 for w in net_arch):
-            raise LibraryError(f"expected hyperparameters.net_arch as a list of widths in "
-                               f"{entry.path / 'meta.json'}, found {str(net_arch)[:60]!r}")
+        if not isinstance(net_arch, list) or not 1 <= len(net_arch) <= 16 \
+                or not all(type(w) is int and 1 <= w <= 65536 for w in net_arch):
+            raise LibraryError(f"expected hyperparameters.net_arch as a list of 1 to 16 widths "
+                               f"(1-65536) in {entry.path / 'meta.json'}, found "
+                               f"{str(net_arch)[:60]!r}")
         from recospec.train.residual import DEFAULT_SCALE, ResidualScales
 
         private = not entry.trusted
@@ -66,6 +68,8 @@ class ResidualActor:
                                             private=private)
             normalizer = safe_models.load_normalizer(entry.path / safe_models.NORMALIZER,
                                                      private=private)
+            if normalizer is not None:
+                normalizer.check_space(model.observation_space)
         except RecoError as exc:
             raise LibraryError(f"expected a readable model.zip and {safe_models.NORMALIZER} in "
                                f"{entry.path}, found: {exc}; retrain the entry") from None

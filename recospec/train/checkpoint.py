@@ -13,6 +13,7 @@ the new one complete, never a half-written one. :func:`latest` ignores folders w
 
 from __future__ import annotations
 
+import math
 import os
 import shutil
 import tempfile
@@ -87,6 +88,17 @@ def save(folder: Path, model, venv, steps: int, meta: dict[str, Any]) -> Checkpo
     return Checkpoint(final, int(steps), full)
 
 
+def _well_formed(meta: Any) -> bool:
+    """A marker as :func:`save` writes it: ``steps`` a count, ``wall_s`` finite seconds, ``run``
+    the run record (resume compares it with the current run's)."""
+    if not isinstance(meta, dict):
+        return False
+    steps, wall, run = meta.get("steps", 0), meta.get("wall_s", 0.0), meta.get("run")
+    return (type(steps) is int and steps >= 0
+            and type(wall) in (int, float) and math.isfinite(wall) and wall >= 0
+            and (run is None or isinstance(run, dict)))
+
+
 def all_checkpoints(folder: Path) -> list[Checkpoint]:
     """Complete checkpoints under ``folder``, oldest first (unreadable markers are skipped)."""
     found = []
@@ -100,9 +112,9 @@ def all_checkpoints(folder: Path) -> list[Checkpoint]:
         try:
             meta = safeio.read_json(marker, limit=MAX_MARKER_BYTES, what="checkpoint marker",
                                     private=private)
-            steps = meta.get("steps", 0) if isinstance(meta, dict) else None
-            if type(steps) is not int or steps < 0:
+            if not _well_formed(meta):
                 continue
+            steps = meta.get("steps", 0)
         except (safeio.FileReadError, safeio.JSONInputError):
             continue
         found.append(Checkpoint(path, steps, meta))

@@ -153,9 +153,16 @@ def _bad_hyperparameter(name: str, value: Any) -> str | None:
         return None
     kind, low, high = _LIMITS[name]
     number = isinstance(value, (int, float)) and not isinstance(value, bool)
-    if kind is int and not (number and float(value).is_integer()):
-        return f"expected an integer {name}, found {value!r}"
-    if not number or not math.isfinite(value) or not low <= value <= high:
-        return f"expected {name} in [{low:g}, {high:g}], found {value!r}"
+    try:
+        text = repr(value)
+    except ValueError:  # an int past Python's 4,300-digit str limit
+        text = "a number too long to print"
+    shown = text if len(text) <= 40 else f"{text[:40]}..."
+    if kind is int and not (number and (isinstance(value, int) or value.is_integer())):
+        return f"expected an integer {name}, found {shown}"
+    # Python compares an int of any size with a float exactly (float(value) would overflow)
+    if not number or (isinstance(value, float) and not math.isfinite(value)) \
+            or not low <= value <= high:
+        return f"expected {name} in [{low:g}, {high:g}], found {shown}"
     return None
 

@@ -4,10 +4,10 @@ A final evaluation says where a policy ended up; the curves say whether the rewa
 anything on the way. Every entry's TensorBoard log (``tb/``, written by
 :class:`~recospec.train.callbacks.RewardTermsCallback`) holds, per rollout, the mean of
 ``episode/success``, ``episode/qscore`` and ``episode/qscore_gain`` over the training episodes
-that ended in it. This module reads those scalars (tensorboard's ``EventAccumulator``, the
-reader TensorBoard itself uses), averages them per entry into bins of env steps, then across
-seeds per (failure, variant), and writes a CSV and a PNG. Entries without logs are reported,
-not guessed.
+that ended in it. This module reads those scalars (tensorboard's own ``Event`` protobuf, on
+bytes read through recospec.safeio: recospec/train/tb_events.py), averages them per entry into
+bins of env steps, then across seeds per (failure, variant), and writes a CSV and a PNG.
+Entries without logs are reported, not guessed.
 """
 
 from __future__ import annotations
@@ -43,17 +43,15 @@ class CurvePoint:
 
 
 def read_scalars(entry: Entry, tags: Sequence[str] = TAGS) -> dict[str, list[tuple[int, float]]]:
-    """Every (step, value) of ``tags`` in the entry's event files, in step order."""
-    from tensorboard.backend.event_processing.event_accumulator import EventAccumulator
+    """Every (step, value) of ``tags`` in the entry's event files, in step order (each file read
+    through recospec.safeio: recospec/train/tb_events.py)."""
+    from recospec.train import tb_events
 
     out: dict[str, list[tuple[int, float]]] = {t: [] for t in tags}
     for events in sorted((entry.path / "tb").rglob("events.out.tfevents.*")):
-        acc = EventAccumulator(str(events), size_guidance={"scalars": 0})
-        acc.Reload()
-        present = set(acc.Tags().get("scalars", ()))
+        found = tb_events.read_scalars(events, set(tags), private=not entry.trusted)
         for tag in tags:
-            if tag in present:
-                out[tag] += [(int(e.step), float(e.value)) for e in acc.Scalars(tag)]
+            out[tag] += found[tag]
     for tag in tags:
         # a resumed run writes a second file that may repeat steps; the later value wins
         out[tag] = sorted(dict(out[tag]).items())

@@ -50,8 +50,8 @@ def hold(folder: Path, what: str, *, wait: bool = False) -> Iterator[None]:
             try:
                 fcntl.flock(fh, fcntl.LOCK_EX | (0 if wait else fcntl.LOCK_NB))
             except BlockingIOError:
-                fh.seek(0)
-                holder = fh.read().strip() or "unknown"
+                held = os.pread(fd, 32, 0).decode("ascii", "replace").strip()
+                holder = held if held.isdigit() else "unknown"  # the pid we write, or nothing
                 raise EntryBusy(f"expected no other process using {what}, found pid {holder} "
                                 f"holding {path}: wait for it to finish") from None
         fh.seek(0)

@@ -21,6 +21,7 @@ docs/security.md says which files are read and how.
 from __future__ import annotations
 
 import io
+import math
 import os
 import random
 import tempfile
@@ -133,6 +134,7 @@ def read_weights(path: Path, *, device: str = "cpu", private: bool = True,
 
     data = safeio.read_bytes(path, limit=MAX_MODEL_BYTES, what="model", private=private)
     out: dict[str, Any] = {}
+    total = 0
     try:
         with zipfile.ZipFile(io.BytesIO(data)) as archive:
             for info in archive.infolist():
@@ -144,9 +146,14 @@ def read_weights(path: Path, *, device: str = "cpu", private: bool = True,
                 if info.file_size > MAX_MODEL_BYTES:
                     raise ModelFileError(f"expected model members of at most {MAX_MODEL_BYTES} "
                                          f"bytes, found {info.filename} declaring {info.file_size}")
+                total += info.file_size
+                if total > MAX_MODEL_BYTES:
+                    raise ModelFileError(f"expected model members of at most {MAX_MODEL_BYTES} "
+                                         f"bytes in all in {path}, found more")
                 with archive.open(info) as member:
                     raw = member.read(MAX_MODEL_BYTES + 1)
                 out[name] = torch.load(io.BytesIO(raw), map_location=device, weights_only=True)
+                _check_finite(out[name], f"{path}: {info.filename}")
     except safeio.FileReadError:
         raise
     except Exception as exc:  # noqa: BLE001 - zipfile, torch's weights-only unpickler, ...
@@ -155,6 +162,32 @@ def read_weights(path: Path, *, device: str = "cpu", private: bool = True,
     if "policy" not in out:
         raise ModelFileError(f"expected policy.pth in {path}, found none")
     return out
+
+
+def _check_finite(value: Any, where: str, depth: int = 0) -> None:
+    """Every tensor and float in a loaded ``.pth`` (weights, optimizer moments, learning rates,
+    betas, eps) is finite: a NaN weight would otherwise surface as a NaN action much later."""
+    import torch
+
+    if depth > 32:
+        raise ModelFileError(f"expected weights in {where}, found nesting deeper than 32")
+    if isinstance(value, torch.Tensor):
+        if (value.is_floating_point() or value.is_complex()) and value.numel() \
+                and not bool(torch.isfinite(value).all()):
+            raise ModelFileError(f"expected finite numbers in {where}, found NaN or infinity")
+    elif isinstance(value, float):
+        if not math.isfinite(value):
+            raise ModelFileError(f"expected finite numbers in {where}, found {value}")
+    elif isinstance(value, dict):
+        for item in value.values():
+            _check_finite(item, where, depth + 1)
+    elif isinstance(value, (list, tuple)):
+        for item in value:
+            _check_finite(item, where, depth + 1)
+
+
+MAX_SPACE_SIZE = 65536  # latent, state and action sizes read off the weights (as net_arch's widths)
+_FIRST_LAYERS = {"ppo": "mlp_extractor.policy_net", "sac": "actor.latent_pi"}
 
 
 def _dims(learner: str, state: dict) -> tuple[int, int, int]:
@@ -179,9 +212,9 @@ def spaces_for(learner: str, state: dict):
     from gymnasium import spaces
 
     latent, obs, action = _dims(learner, state)
-    if min(latent, obs, action) < 1:
-        raise ModelFileError(f"expected positive sizes, found latent {latent}, state {obs}, "
-                             f"action {action}")
+    if min(latent, obs, action) < 1 or max(latent, obs, action) > MAX_SPACE_SIZE:
+        raise ModelFileError(f"expected sizes in [1, {MAX_SPACE_SIZE}], found latent {latent}, "
+                             f"state {obs}, action {action}")
     return (spaces.Dict({"latent": spaces.Box(-np.inf, np.inf, (latent,), np.float32),
                          "state": spaces.Box(-np.inf, np.inf, (obs,), np.float32)}),
             spaces.Box(-1.0, 1.0, (action,), np.float32))
@@ -199,6 +232,7 @@ def load_policy(path: Path, learner: str, net_arch, *, device: str = "cpu",
         raise ModelFileError(f"expected a state dict in {path}'s policy.pth")
     obs_space, act_space = spaces_for(learner, state)
     arch = [int(w) for w in net_arch]
+    _check_arch(learner, arch, state, path)
     cls, key = (AsymmetricPPOPolicy, "vf") if learner == "ppo" else (AsymmetricSACPolicy, "qf")
     policy = cls(obs_space, act_space, lambda _: 0.0, net_arch={"pi": arch, key: arch},
                  activation_fn=nn.Tanh)
@@ -212,6 +246,26 @@ def load_policy(path: Path, learner: str, net_arch, *, device: str = "cpu",
     return policy
 
 
+def _check_arch(learner: str, arch: list[int], state: dict, path: Path) -> None:
+    """``net_arch`` (from meta.json) against the weights' own layer widths, before a policy of
+    that size is allocated: a width of 10^7 in meta.json must not reach torch."""
+    prefix = _FIRST_LAYERS[learner]
+    widths = []
+    for i in range(len(arch) + 1):
+        weight = state.get(f"{prefix}.{2 * i}.weight")
+        if weight is None:
+            break
+        widths.append(int(weight.shape[0]) if getattr(weight, "ndim", 0) == 2 else -1)
+    if widths != arch:
+        raise ModelFileError(f"expected weights with layers of net_arch {arch[:8]} in {path}, "
+                             f"found {widths[:8]}")
+
+
+#: the only pytorch_variables a recospec learner saves (SAC's entropy coefficient, learned or
+#: fixed)
+PYTORCH_VARIABLES = ("log_ent_coef", "ent_coef_tensor")
+
+
 def restore_model(model, path: Path, *, device: str = "cpu", private: bool = True) -> None:
     """Load ``path``'s weights (and optimizer states, SAC's entropy coefficient) into a learner
     built fresh from recospec's configuration: the resume path, with nothing unpickled."""
@@ -219,12 +273,19 @@ def restore_model(model, path: Path, *, device: str = "cpu", private: bool = Tru
     variables = weights.pop("pytorch_variables", None) or {}
     try:
         model.set_parameters(weights, exact_match=True, device=device)
+        if not isinstance(variables, dict):
+            raise ValueError(f"pytorch_variables is a {type(variables).__name__}, not a dict")
         for name, value in variables.items():
-            if value is not None:
-                target = model
-                for part in name.split("."):
-                    target = getattr(target, part)
-                target.data = value.data
+            if name not in PYTORCH_VARIABLES:
+                raise ValueError(f"unexpected pytorch variable {str(name)[:60]!r} (expected one "
+                                 f"of {', '.join(PYTORCH_VARIABLES)})")
+            target = getattr(model, name, None)
+            if value is None or target is None:
+                continue
+            if tuple(value.shape) != tuple(target.shape) or value.dtype != target.dtype:
+                raise ValueError(f"{name} of shape {tuple(value.shape)} ({value.dtype}), "
+                                 f"expected {tuple(target.shape)} ({target.dtype})")
+            target.data = value.data
     except (RuntimeError, ValueError, KeyError, AttributeError) as exc:
         raise ModelFileError(f"expected a checkpoint of this run's learner at {path}, found "
                              f"{str(exc)[:300]}") from None
@@ -246,9 +307,24 @@ class FrozenNormalizer:
             raise ModelFileError(f"expected normalization statistics in {where}, found "
                                  f"{type(exc).__name__}: {exc}") from None
         for k, (mean, var) in self.stats.items():
-            if mean.shape != var.shape or mean.ndim != 1 or np.any(var < 0):
-                raise ModelFileError(f"expected mean and non-negative var of one shape for "
-                                     f"{k} in {where}")
+            if mean.shape != var.shape or mean.ndim != 1 or not np.all(np.isfinite(mean)) \
+                    or not np.all(np.isfinite(var)) or np.any(var < 0):
+                raise ModelFileError(f"expected a finite mean and a finite, non-negative var of "
+                                     f"one shape for {k} in {where}")
+        if not (math.isfinite(self.epsilon) and self.epsilon > 0
+                and math.isfinite(self.clip) and self.clip > 0):
+            raise ModelFileError(f"expected epsilon > 0 and clip_obs > 0 in {where}, found "
+                                 f"{self.epsilon} and {self.clip}")
+        self.where = where
+
+    def check_space(self, space) -> None:
+        """The statistics fit the policy's observation space (its keys and their shapes)."""
+        for k, (mean, _) in self.stats.items():
+            sub = space.spaces.get(k) if hasattr(space, "spaces") else None
+            if sub is None or tuple(sub.shape) != mean.shape:
+                raise ModelFileError(f"expected statistics of shape "
+                                     f"{None if sub is None else tuple(sub.shape)} for {k} in "
+                                     f"{self.where}, found {mean.shape}")
 
     def normalize_obs(self, obs: dict) -> dict:
         if not self.norm_obs:
@@ -274,10 +350,15 @@ def restore_normalizer(venv, path: Path, *, private: bool = True) -> None:
     def fill(rms, stats: dict, what: str) -> None:
         mean = np.asarray(stats["mean"], dtype=np.float64)
         var = np.asarray(stats["var"], dtype=np.float64)
+        count = float(stats["count"])
         if mean.shape != np.shape(rms.mean) or var.shape != np.shape(rms.var):
             raise ModelFileError(f"expected {what} statistics of shape {np.shape(rms.mean)} in "
                                  f"{path}, found {mean.shape}")
-        rms.mean, rms.var, rms.count = mean, var, float(stats["count"])
+        if not (np.all(np.isfinite(mean)) and np.all(np.isfinite(var)) and np.all(var >= 0)
+                and math.isfinite(count) and count > 0):
+            raise ModelFileError(f"expected a finite mean, a finite non-negative var and a count "
+                                 f"> 0 for {what} in {path}")
+        rms.mean, rms.var, rms.count = mean, var, count
 
     try:
         if isinstance(venv.obs_rms, dict):
@@ -331,6 +412,8 @@ def load_replay_buffer(model, path: Path, *, private: bool = True) -> None:
             raise ModelFileError(f"expected {name} of shape {target.shape} and dtype "
                                  f"{target.dtype} in {path}, found "
                                  f"{None if got is None else (got.shape, got.dtype)}")
+        if got.dtype.kind == "f" and not np.all(np.isfinite(got)):
+            raise ModelFileError(f"expected finite {name} in {path}, found NaN or infinity")
         target[...] = got
     try:
         buf.pos = int(arrays["pos"])

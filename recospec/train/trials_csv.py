@@ -30,7 +30,8 @@ class TrialsFileError(RecoError):
 def _int(text: str, field: str, where: str, *, optional: bool = False) -> int | None:
     if optional and text == "":
         return None
-    if not (text.isascii() and text.lstrip("-").isdigit()) or len(text) > 19:
+    digits = text[1:] if text.startswith("-") else text
+    if not (digits.isascii() and digits.isdigit()) or len(text) > 19:
         raise TrialsFileError(f"{where}: expected an integer {field}, found {text!r}")
     return int(text)
 
@@ -77,16 +78,19 @@ def read_trials(path: str | Path) -> list[TrialResult]:
     """Every trial of one ``*_trials.csv``, checked (see the module docstring)."""
     text = safeio.read_text(path, limit=MAX_TRIALS_BYTES, what="trials CSV")
     reader = csv.DictReader(io.StringIO(text, newline=""))
-    if tuple(reader.fieldnames or ()) != FIELDS:
-        raise TrialsFileError(f"{path}:1: expected the header {','.join(FIELDS)}, found "
-                              f"{safeio.printable(','.join(reader.fieldnames or [])) or 'none'}")
     out = []
-    for row in reader:
-        where = f"{path}:{reader.line_num}"
-        if None in row or any(v is None for v in row.values()):
-            raise TrialsFileError(f"{where}: expected {len(FIELDS)} fields, found "
-                                  f"{len([v for v in row.values() if v is not None])}")
-        out.append(parse_row(row, where))
+    try:
+        if tuple(reader.fieldnames or ()) != FIELDS:
+            raise TrialsFileError(f"{path}:1: expected the header {','.join(FIELDS)}, found "
+                                  f"{safeio.printable(','.join(reader.fieldnames or [])) or 'none'}")
+        for row in reader:
+            where = f"{path}:{reader.line_num}"
+            if None in row or any(v is None for v in row.values()):
+                raise TrialsFileError(f"{where}: expected {len(FIELDS)} fields, found "
+                                      f"{len([v for v in row.values() if v is not None])}")
+            out.append(parse_row(row, where))
+    except csv.Error as exc:  # a field over csv's limit (128 KiB), a NUL byte, ...
+        raise TrialsFileError(f"{path}:{reader.line_num + 1}: expected CSV, found {exc}") from None
     if not out:
         raise TrialsFileError(f"{path}: expected at least one trial, found none")
     return out

@@ -161,6 +161,9 @@ def load(target: str) -> ServerConfig:
         doc = tomllib.loads(data.decode("utf-8"))
     except (UnicodeDecodeError, tomllib.TOMLDecodeError) as exc:
         raise VLAConfigError(f"expected a TOML server file {path}, found {excerpt(exc, 160)}") from None
+    except RecursionError:  # tomllib recurses per nesting level; 64 KiB of "[[" is enough
+        raise VLAConfigError(f"expected a TOML server file {path}, found nesting too deep to "
+                             f"read") from None
     return parse(doc, source=target)
 
 

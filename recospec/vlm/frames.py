@@ -149,12 +149,18 @@ def decode_png(data: bytes) -> Any:
         with Image.open(io.BytesIO(data)) as image:
             if image.format != "PNG":
                 raise UsageError(f"expected a PNG image, found {image.format}")
+            width, height = image.size  # from the header: nothing is decoded yet
+            if width * height > MAX_FRAME_PIXELS:
+                raise UsageError(f"expected a frame of at most {MAX_FRAME_PIXELS} pixels, found "
+                                 f"{width} x {height}")
             return np.asarray(image.convert("RGB"))
-    except (OSError, ValueError) as exc:  # UnidentifiedImageError is an OSError
+    except (OSError, ValueError, Image.DecompressionBombError) as exc:
+        # UnidentifiedImageError is an OSError; a bomb past Pillow's own limit is its own class
         raise UsageError(f"expected a PNG image, found data Pillow cannot read ({exc})") from None
 
 
 MAX_FRAME_BYTES = 64 * 1024 * 1024
+MAX_FRAME_PIXELS = 4096 * 4096  # a camera frame; a 30000 x 30000 header would be 2.7 GB of RGB
 
 
 def load_frames(folder: str | Path, last: int = DEFAULT_FRAMES) -> list[Any]:

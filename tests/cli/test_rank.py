@@ -92,3 +92,63 @@ def test_a_trace_without_a_label_is_bad_usage(tmp_path, capsys):
 def test_no_traces_is_bad_usage(tmp_path, capsys):
     assert main(["rank", str(tmp_path), "--task", "soda_can_disposal",
                  "--failure", "fallen_can_on_table"]) == 2
+
+
+def _npz(tmp_path, name: str, **extra) -> object:
+    arrays = {f"pos/{k}": np.array([s["pos"][k] for s in (START, HELD)]) for k in START["pos"]}
+    arrays.update(extra)
+    path = tmp_path / name
+    np.savez_compressed(path, **arrays)
+    return path
+
+
+def _rank_error(path, capsys) -> str:
+    assert main(["rank", str(path), "--task", "soda_can_disposal",
+                 "--failure", "fallen_can_on_table"]) == 2
+    return capsys.readouterr().err
+
+
+@pytest.mark.parametrize("extra, words", [
+    ({"contact/gripper": np.array([0.0, 1.0])}, "contact.gripper as an object"),
+    ({"angle/a/b": np.array([0.0, 1.0])}, "a number for angle.a"),
+    ({"grasp/gripper": np.array([0.0, 1.0])}, "grasp.gripper as an object"),
+])
+def test_npz_states_are_checked_as_strictly_as_json_lines(tmp_path, capsys, extra, words):
+    assert words in _rank_error(_npz(tmp_path, "x.npz", **extra), capsys)
+
+
+def _rewrite_member(path, edit) -> None:
+    """Rewrite the first member's local header and data in place (as a corrupt file would be)."""
+    import zipfile
+
+    with zipfile.ZipFile(path) as archive:
+        info = archive.infolist()[0]
+    data = bytearray(path.read_bytes())
+    edit(data, info.header_offset)
+    path.write_bytes(bytes(data))
+
+
+@pytest.mark.parametrize("kind, words", [
+    ("encrypted", "encrypted"), ("method", "compression method"), ("deflate", "decompressing"),
+])
+def test_a_corrupt_npz_member_is_our_error(tmp_path, capsys, kind, words):
+    path = _npz(tmp_path, "c.npz")
+
+    def edit(data, offset):
+        import struct
+
+        name_len, extra_len = struct.unpack_from("<HH", data, offset + 26)
+        start = offset + 30 + name_len + extra_len  # the member's data
+        central = data.index(b"PK\x01\x02")  # its entry in the central directory
+        if kind == "encrypted":  # the flag bit, in both headers
+            data[offset + 6] |= 1
+            data[central + 8] |= 1
+        elif kind == "method":
+            struct.pack_into("<H", data, central + 10, 99)
+            struct.pack_into("<H", data, offset + 8, 99)
+        else:
+            data[start:start + 8] = b"\xff" * 8  # garbage where the deflate stream starts
+
+    _rewrite_member(path, edit)
+    err = _rank_error(path, capsys)
+    assert words in err and "Traceback" not in err

@@ -37,3 +37,18 @@ def test_a_killed_holder_leaves_no_stale_lock(tmp_path):
     while lock.busy(tmp_path) and time.monotonic() < deadline:
         time.sleep(0.05)
     assert not lock.busy(tmp_path)
+
+
+def test_a_lock_file_holding_garbage_names_no_pid_and_raises_ours(tmp_path):
+    code = ("import sys, time; from pathlib import Path; from recospec.train import lock\n"
+            f"with lock.hold(Path({str(tmp_path)!r}), 'e'):\n"
+            f"    Path({str(tmp_path)!r}, lock.LOCK).write_bytes(b'\\xff' * 4096)\n"
+            "    print('held', flush=True); time.sleep(60)\n")
+    proc = subprocess.Popen([sys.executable, "-c", code], stdout=subprocess.PIPE, text=True)
+    try:
+        assert proc.stdout.readline().strip() == "held"
+        with pytest.raises(lock.EntryBusy, match="pid unknown"), lock.hold(tmp_path, "e"):
+            pass
+    finally:
+        proc.kill()
+        proc.wait()

@@ -280,3 +280,9 @@ def test_a_corrupt_checkpoint_is_our_error_on_resume(tmp_path):
     (ckpt / checkpoint.MARKER).write_text('{"steps": 32}')
     with pytest.raises(RecoError, match="expected a readable checkpoint in .*ckpt-0000000032"):
         train(config(lib, resume=True, tensorboard=False), base=BASE)
+
+
+def test_hyperparameters_too_large_for_a_float_are_usage_errors(tmp_path):
+    for bad in ({"n_steps": 10 ** 400}, {"batch_size": 10 ** 5000}, {"gamma": 10 ** 400}):
+        with pytest.raises(UsageError, match="expected"):
+            config(tmp_path / "lib", overrides=bad)

@@ -112,3 +112,18 @@ def test_report_writes_the_pooled_table_and_plot(tmp_path, capsys):
     assert main(["report", str(a), str(a), "--out", str(tmp_path / "out")]) == 2  # twice
     assert main(["report", str(tmp_path), "--out", str(tmp_path / "out")]) == 2  # a folder
     assert "Traceback" not in capsys.readouterr().err
+
+
+def test_a_double_minus_and_csv_level_errors_are_ours_with_the_line(tmp_path):
+    row = list(GOOD)
+    row[4] = "--1"  # passed a lstrip("-") test once, then int() raised
+    with pytest.raises(TrialsFileError, match="integer trial"):
+        read_trials(_write(tmp_path / "d.csv", [row]))
+    big = tmp_path / "big.csv"  # a field past csv's 128 KiB limit
+    big.write_text(",".join(FIELDS) + "\n" + ",".join(GOOD[:10]) + ',"' + "x" * 200_000 + '",ppo\n')
+    with pytest.raises(TrialsFileError, match=f"{big}:2: expected CSV, found field larger"):
+        read_trials(big)
+    head = tmp_path / "head.csv"
+    head.write_text("x" * 200_000 + "\n")
+    with pytest.raises(TrialsFileError, match=f"{head}:1: expected CSV"):
+        read_trials(head)

@@ -83,6 +83,7 @@ def test_bad_urls_are_config_errors(target):
     ('url = "ws://h:1"\n[latent]\nkey = ""', "in range"),
     ('url = "ws://h:1"\napi_key_env = "A B"', "in range"),
     ("url = [", "TOML"),
+    ("x = " + "[" * 30_000, "TOML|too deep"),  # tomllib recursed past Python's limit
 ])
 def test_bad_server_files_are_config_errors(tmp_path, text, match):
     with pytest.raises(VLAConfigError, match=match):

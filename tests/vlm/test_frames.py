@@ -138,3 +138,21 @@ def test_missing_pillow_is_a_clear_error(monkeypatch):
     monkeypatch.setitem(sys.modules, "PIL", None)  # makes "from PIL import Image" fail
     with pytest.raises(UsageError, match="Pillow"):
         encode_png(np.zeros((2, 2, 3), np.uint8))
+
+
+def _png_header_only(width: int, height: int) -> bytes:
+    """A PNG whose header declares ``width`` x ``height`` (no pixels follow)."""
+    import struct
+    import zlib
+
+    def chunk(kind: bytes, data: bytes) -> bytes:
+        return struct.pack(">I", len(data)) + kind + data + struct.pack(">I", zlib.crc32(kind + data))
+
+    ihdr = struct.pack(">IIBBBBB", width, height, 8, 2, 0, 0, 0)
+    return b"\x89PNG\r\n\x1a\n" + chunk(b"IHDR", ihdr) + chunk(b"IEND", b"")
+
+
+@pytest.mark.parametrize("side", [5000, 30000])  # over our cap; over Pillow's own bomb limit
+def test_a_frame_declaring_huge_dimensions_is_refused_before_decoding(side):
+    with pytest.raises(UsageError, match="pixels"):
+        decode_png(_png_header_only(side, side))
