@@ -31,7 +31,7 @@ REJECTION_CODES: tuple[str, ...] = RejectionCode.__args__  # type: ignore[attr-d
 
 
 class Reason(BaseModel):
-    model_config = ConfigDict(frozen=True, extra="forbid")
+    model_config = ConfigDict(frozen=True, extra="forbid", defer_build=True)
 
     code: RejectionCode
     field: str  # JSON path into the descriptor, e.g. "$.reward_mask[2]"; "$" for the whole
@@ -47,7 +47,7 @@ class Reason(BaseModel):
 class Rejection(BaseModel):
     """Every reason a descriptor was refused; ``codes`` is handy for tests and dashboards."""
 
-    model_config = ConfigDict(frozen=True, extra="forbid")
+    model_config = ConfigDict(frozen=True, extra="forbid", defer_build=True)
 
     reasons: tuple[Reason, ...]
     task: str | None = None

@@ -35,7 +35,7 @@ class SourceSpan(BaseModel):
 class Note(BaseModel):
     """A follow-on of a diagnostic's cause, or a place that explains it: text and a span."""
 
-    model_config = ConfigDict(frozen=True, extra="forbid")
+    model_config = ConfigDict(frozen=True, extra="forbid", defer_build=True)
 
     message: str
     span: SourceSpan | None = None
@@ -47,7 +47,7 @@ class Note(BaseModel):
 class Diagnostic(BaseModel):
     """One problem found in a spec. ``message`` reads "expected X, found Y" where it can."""
 
-    model_config = ConfigDict(frozen=True, extra="forbid")
+    model_config = ConfigDict(frozen=True, extra="forbid", defer_build=True)
 
     code: str
     level: Level
