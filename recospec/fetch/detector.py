@@ -397,7 +397,7 @@ def require_known_failures(task: str, failures) -> None:
             f"expected failures the simulator-state detector can recognize ({', '.join(sorted(shipped))}), "
             f"found {', '.join(repr(f) for f in unknown)}: it knows the shipped failures' evidence only; "
             "use --detector declared (a perfect detector that reports the failure the env was reset "
-            "into) or --detector vlm")
+            "into) or --detector recospec.vlm.detector:make_detector (a VLM, docs/vlm.md)")
 
 
 def make_detector(spec: Any = None, task: str | None = None, env: Any = None,

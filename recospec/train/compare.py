@@ -1,9 +1,14 @@
 """Does one reward learn at least as fast as another? Paired seeds, a fixed budget, a test.
 
 Two variants trained on the same seeds (the same scene draws and network initialisations) are
-compared on *training* success at a fixed budget: for each seed, the mean of
-``episode/success`` over the training rollouts that ended in the window ``(budget - window,
-budget]`` env steps. The paired differences (B - A per seed) are summarized by their mean, a
+compared on *training* success at a fixed budget: for each seed, the mean of the
+``episode/success`` points logged in the window ``(budget - window, budget]`` env steps. One
+point is logged at the end of each rollout (at its env-step count) in which some episode
+ended, and it is the success rate of the episodes that ended in that rollout; so the figure is
+a mean of per-rollout rates, and the window is exact in episodes only when the budget is a
+multiple of the rollout size (2 x 512 steps for the ``cpu`` preset; 122,880 is, 300,000 is not:
+there the points in the window cover episodes that ended in (282,624, 299,008]). An entry
+trained to fewer steps than the budget is left out and named (``short``). The paired differences (B - A per seed) are summarized by their mean, a
 paired t statistic with its two-sided p-value (Student's t, n - 1 degrees of freedom), and an
 exact one-sided sign-flip permutation p-value for "B is worse than A" (every assignment of the
 signs of the differences, equally likely under the null; with n seeds the smallest possible p
@@ -33,6 +38,7 @@ class Comparison:
     seeds: tuple[int, ...]
     success_a: tuple[float, ...]
     success_b: tuple[float, ...]
+    short: tuple[str, ...] = ()  # entries trained to fewer steps than the budget, left out
 
     @property
     def differences(self) -> tuple[float, ...]:
@@ -68,7 +74,7 @@ class Comparison:
                 "budget": self.budget, "window": self.window, "seeds": list(self.seeds),
                 "success_a": list(self.success_a), "success_b": list(self.success_b),
                 "mean_difference": self.mean_difference, "t": _finite(t), "p_two_sided": _finite(p),
-                "p_permutation_b_worse": self.permutation_p()}
+                "p_permutation_b_worse": self.permutation_p(), "short": list(self.short)}
 
 
 def compare(library: PolicyLibrary, task: str, failure: str, a: str, b: str, *, budget: int,
@@ -77,9 +83,13 @@ def compare(library: PolicyLibrary, task: str, failure: str, a: str, b: str, *, 
     if budget <= 0 or window <= 0 or window > budget:
         raise UsageError(f"expected 0 < --window <= --budget, found {window} and {budget}")
     found: dict[str, dict[int, float]] = {a: {}, b: {}}
+    short: list[str] = []
     for entry in library.entries():
         key = entry.key
         if key.task != task or key.failure != failure or key.variant not in found:
+            continue
+        if entry.steps < budget:
+            short.append(f"{key.label()} ({entry.steps} steps)")
             continue
         points = read_scalars(entry, ("episode/success",))["episode/success"]
         inside = [v for s, v in points if budget - window < s <= budget and math.isfinite(v)]
@@ -88,9 +98,11 @@ def compare(library: PolicyLibrary, task: str, failure: str, a: str, b: str, *, 
     seeds = tuple(sorted(set(found[a]) & set(found[b])))
     if not seeds:
         raise UsageError(f"expected entries of {task}/{failure} for both {a} and {b} on a common "
-                         f"seed with training logs up to {budget} steps, found none")
+                         f"seed with training logs up to {budget} steps, found none"
+                         + (f" (trained short of it: {', '.join(short)})" if short else ""))
     return Comparison(task, failure, a, b, budget, window, seeds,
-                      tuple(found[a][s] for s in seeds), tuple(found[b][s] for s in seeds))
+                      tuple(found[a][s] for s in seeds), tuple(found[b][s] for s in seeds),
+                      tuple(short))
 
 
 def student_t_sf(t: float, df: int) -> float:

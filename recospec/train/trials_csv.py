@@ -111,11 +111,36 @@ def pooled_summaries(results: Iterable[TrialResult]):
 
 def check_unique(results: Sequence[TrialResult]) -> None:
     """The same trial given twice (a file passed twice, or two runs of one task) is refused:
-    pooling it would count its trials twice."""
+    pooling it would count its trials twice. So is one scene (env seed) met twice by one method
+    and seed, as two runs with overlapping ``--seed0`` ranges would give."""
     seen: set[tuple] = set()
+    scenes: set[tuple] = set()
     for r in results:
         key = (r.task, r.method, r.seed, r.failure, r.trial)
         if key in seen:
             raise TrialsFileError(f"expected each trial once, found task {r.task} method "
                                   f"{r.method} seed {r.seed} trial {r.trial} twice")
         seen.add(key)
+        scene = (r.task, r.method, r.seed, r.env_seed)
+        if scene in scenes:
+            raise TrialsFileError(f"expected each scene once per method and seed, found task "
+                                  f"{r.task} method {r.method} seed {r.seed} env seed "
+                                  f"{r.env_seed} twice")
+        scenes.add(scene)
+
+
+def unequal_weights_note(results: Sequence[TrialResult]) -> str | None:
+    """The rows over every task pool trials, so a task with more trials weighs more; the
+    paper's average is the plain mean of per-task rates. The two agree only when every task
+    gives each method the same number of trials: otherwise this says so (None when equal)."""
+    counts: dict[str, dict[str, int]] = {}
+    for r in results:
+        per_task = counts.setdefault(r.method, {})
+        per_task[r.task] = per_task.get(r.task, 0) + 1
+    uneven = {m: c for m, c in counts.items() if len(set(c.values())) > 1}
+    if not uneven:
+        return None
+    shown = "; ".join(f"{m}: " + ", ".join(f"{t} {n}" for t, n in sorted(c.items()))
+                      for m, c in sorted(uneven.items()))
+    return (f"the rows over all tasks weight each task by its trials, and the tasks' trial "
+            f"counts differ ({shown}): they are not the plain mean of the per-task rates")

@@ -89,3 +89,19 @@ def test_library_ls_shows_an_unreadable_entry(tmp_path, capsys):
     listing = json.loads(capsys.readouterr().out)
     assert listing["entries"] == [] and len(listing["unreadable"]) == 1
     assert "expected a readable meta.json" in listing["unreadable"][0]["error"]
+
+
+@pytest.mark.parametrize("extra, words", [
+    (["--seed", "0", "0"], "--seed values given once each"),
+    (["--method", "M1", "M1"], "--method values given once each"),
+    (["--detector", "no_such_module_xyz:make"], "expected an importable callable"),
+])
+def test_evaluate_refuses_repeats_and_bad_detectors_before_anything_runs(tmp_path, capsys,
+                                                                          extra, words):
+    argv = ["evaluate", "--task", "soda_can_disposal", "--failure", "fallen_can_on_table",
+            "--library", str(tmp_path), "--out", str(tmp_path)]
+    if "--method" not in extra:
+        argv += ["--method", "M1"]
+    code = main(argv + extra)
+    assert code == 2 and words in capsys.readouterr().err
+    assert not any(tmp_path.iterdir())

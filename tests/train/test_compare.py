@@ -41,7 +41,7 @@ def test_compare_reads_each_entry_inside_the_window(monkeypatch):
     logs = {("M3", 0): [(50, 0.0), (95, 0.2), (100, 0.4), (120, 1.0)],
             ("M4", 0): [(95, 0.5), (100, 0.7)],
             ("M3", 1): [(100, 0.1)], ("M4", 1): [(100, 0.3)], ("M4", 2): [(100, 0.9)]}
-    entries = [SimpleNamespace(key=EntryKey("t", "f", v, s), logs=pts)
+    entries = [SimpleNamespace(key=EntryKey("t", "f", v, s), logs=pts, steps=120)
                for (v, s), pts in logs.items()]
     library = SimpleNamespace(entries=lambda: iter(entries))
     monkeypatch.setattr(C, "read_scalars", lambda e, tags: {"episode/success": e.logs})
@@ -53,3 +53,14 @@ def test_compare_reads_each_entry_inside_the_window(monkeypatch):
         C.compare(library, "t", "f", "M3", "M4", budget=100, window=200)
     with pytest.raises(UsageError):
         C.compare(library, "t", "other", "M3", "M4", budget=100, window=10)
+
+
+def test_an_entry_trained_short_of_the_budget_is_left_out_and_named(monkeypatch):
+    entries = [SimpleNamespace(key=EntryKey("t", "f", v, s), logs=[(95, 0.5)], steps=steps)
+               for v, s, steps in (("M3", 0, 100), ("M4", 0, 100), ("M3", 1, 100),
+                                   ("M4", 1, 96))]
+    library = SimpleNamespace(entries=lambda: iter(entries))
+    monkeypatch.setattr(C, "read_scalars", lambda e, tags: {"episode/success": e.logs})
+    result = C.compare(library, "t", "f", "M3", "M4", budget=100, window=10)
+    assert result.seeds == (0,) and result.short == ("t/f/M4/seed 1 (96 steps)",)
+    assert result.to_json()["short"] == ["t/f/M4/seed 1 (96 steps)"]

@@ -127,3 +127,20 @@ def test_a_double_minus_and_csv_level_errors_are_ours_with_the_line(tmp_path):
     head.write_text("x" * 200_000 + "\n")
     with pytest.raises(TrialsFileError, match=f"{head}:1: expected CSV"):
         read_trials(head)
+
+
+def test_one_scene_twice_for_a_method_and_seed_is_refused():
+    a = TrialResult("t", "M3", 0, "f", 0, 10000, True, 1.0, 3, 1, "", "ppo")
+    b = TrialResult("t", "M3", 0, "f", 7, 10000, False, 0.0, 3, 1, "", "ppo")
+    with pytest.raises(TrialsFileError, match="env seed 10000 twice"):
+        check_unique([a, b])
+    check_unique([a, TrialResult("t", "M3", 1, "f", 7, 10000, False, 0.0, 3, 1, "", "ppo")])
+
+
+def test_unequal_trial_counts_across_tasks_are_noted():
+    from recospec.train.trials_csv import unequal_weights_note
+
+    rows = [TrialResult(task, "M3", 0, "f", i, i, True, 1.0, 3, 1, "", "ppo")
+            for task, n in (("a", 2), ("b", 3)) for i in range(n)]
+    assert "a 2, b 3" in unequal_weights_note(rows)
+    assert unequal_weights_note([r for r in rows if r.trial < 2]) is None

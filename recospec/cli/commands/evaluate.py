@@ -92,6 +92,15 @@ def _run(args: argparse.Namespace) -> int:
         from recospec.fetch.detector import require_known_failures
 
         require_known_failures(args.task, args.failure)
+    elif detector != evaluation.DECLARED_DETECTOR:
+        from recospec.ports import resolve_factory
+
+        resolve_factory(detector)  # a bad --detector fails here, not inside a worker
+    for flag, values in (("--method", args.method), ("--seed", args.seed),
+                         ("--failure", args.failure)):
+        if len(set(values)) != len(values):  # a repeated seed would count its trials twice
+            raise UsageError(f"expected {flag} values given once each, found "
+                             f"{' '.join(map(str, values))}")
     threshold = args.threshold if args.threshold is not None else float(decl.min_confidence or 0.5)
     jobs = []
     for method in args.method:

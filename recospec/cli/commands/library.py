@@ -170,4 +170,6 @@ def _compare(library, args: argparse.Namespace) -> int:
     print(f"  mean difference {b} - {a}: {result.mean_difference:+.3f}; paired t {t:.3f} "
           f"(two-sided p {p:.3f}); exact sign-flip p that {b} is worse: "
           f"{result.permutation_p():.4f}")
+    if result.short:
+        print(f"  not compared (trained short of {args.budget} steps): {', '.join(result.short)}")
     return 0

@@ -24,7 +24,12 @@ def register(parser: argparse.ArgumentParser) -> None:
 
 def run(args: argparse.Namespace) -> int:
     from recospec.train import report
-    from recospec.train.trials_csv import check_unique, pooled_summaries, read_trials
+    from recospec.train.trials_csv import (
+        check_unique,
+        pooled_summaries,
+        read_trials,
+        unequal_weights_note,
+    )
 
     out = Path(args.out)
     if out.exists() and not out.is_dir():
@@ -33,7 +38,13 @@ def run(args: argparse.Namespace) -> int:
     check_unique(results)
     summaries = pooled_summaries(results)
     report.write_csv(summaries, out / f"{args.name}.csv")
-    (out / f"{args.name}.md").write_text(report.markdown(summaries), encoding="utf-8")
+    note = unequal_weights_note(results)
+    (out / f"{args.name}.md").write_text(report.markdown(summaries)
+                                         + (f"\nNote: {note}.\n" if note else ""), encoding="utf-8")
+    if note:
+        import sys
+
+        print(f"recospec: note: {note}", file=sys.stderr)
     tasks = sorted({r.task for r in results})
     report.plot(summaries, out / f"{args.name}.png",
                 title=args.title or f"{len(results)} trials over {', '.join(tasks)}")
