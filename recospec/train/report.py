@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import csv
 import math
+import statistics
 from collections.abc import Iterable, Sequence
 from dataclasses import asdict, dataclass
 from pathlib import Path
@@ -44,6 +45,7 @@ class Summary:
     qscore: float
     learner: str
     seeds: str
+    seed_rates: tuple[float, ...] = ()  # the success rate of each library seed's trials
 
     @property
     def success_rate(self) -> float:
@@ -56,6 +58,17 @@ class Summary:
             return float("nan")
         p = self.success_rate
         return math.sqrt(p * (1.0 - p) / self.trials)
+
+    @property
+    def seed_se(self) -> float:
+        """Standard error of the mean of the per-seed success rates (NaN below two seeds).
+
+        The binomial SE treats every trial as independent; the trials of one seed share one
+        policy, and seeds' policies differ a lot, so this is the figure to compare methods by."""
+        k = len(self.seed_rates)
+        if k < 2:
+            return float("nan")
+        return statistics.stdev(self.seed_rates) / math.sqrt(k)
 
 
 def _method_order(method: str) -> int:
@@ -72,9 +85,11 @@ def summarize(results: Iterable[TrialResult]) -> list[Summary]:
     for (task, method, failure), rows in groups.items():
         seeds = sorted({r.seed for r in rows if r.seed is not None})
         learners = sorted({r.learner for r in rows})
+        per_seed = [[r.success for r in rows if r.seed == seed] for seed in seeds]
         out.append(Summary(task, method, failure, len(rows), sum(r.success for r in rows),
                            sum(r.qscore for r in rows) / len(rows), "+".join(learners),
-                           " ".join(map(str, seeds)) or "-"))
+                           " ".join(map(str, seeds)) or "-",
+                           tuple(sum(x) / len(x) for x in per_seed)))
     return sorted(out, key=lambda s: (s.task, s.failure != "all", s.failure,
                                       _method_order(s.method)))
 
@@ -94,20 +109,26 @@ def write_csv(summaries: Sequence[Summary], path: Path) -> None:
     with open(path, "w", newline="") as f:
         writer = csv.writer(f)
         writer.writerow(["task", "method", "failure", "trials", "successes", "success_rate",
-                         "binomial_se", "qscore", "learner", "seeds"])
+                         "binomial_se", "qscore", "learner", "seeds", "seed_se"])
         for s in summaries:
             writer.writerow([s.task, s.method, s.failure, s.trials, s.successes,
                              f"{s.success_rate:.4f}", f"{s.se:.4f}", f"{s.qscore:.4f}",
-                             s.learner, s.seeds])
+                             s.learner, s.seeds, _fixed(s.seed_se, 4)])
+
+
+def _fixed(x: float, digits: int) -> str:
+    return "-" if math.isnan(x) else f"{x:.{digits}f}"
 
 
 def markdown(summaries: Sequence[Summary]) -> str:
     """The paper's table layout, pooled rows first, then one table per failure."""
-    lines = ["| Task | Method | Trials | Success rate | Binomial SE | Q-score | Learner | Seeds |",
-             "| --- | --- | --- | --- | --- | --- | --- | --- |"]
+    lines = ["| Task | Method | Trials | Success rate | Binomial SE | SE across seeds | Q-score "
+             "| Learner | Seeds |",
+             "| --- | --- | --- | --- | --- | --- | --- | --- | --- |"]
     for s in (s for s in summaries if s.failure == "all"):
         lines.append(f"| {s.task} | {s.method} | {s.trials} | {s.success_rate:.2f} | "
-                     f"{s.se:.2f} | {s.qscore:.2f} | {s.learner} | {s.seeds} |")
+                     f"{s.se:.2f} | {_fixed(s.seed_se, 2)} | {s.qscore:.2f} | {s.learner} | "
+                     f"{s.seeds} |")
     per = [s for s in summaries if s.failure != "all"]
     if per:
         lines += ["", "Per failure (trials start in that failure's state):", "",
