@@ -115,8 +115,9 @@ from recospec.train.config import TrainConfig
 from recospec.train.trainer import train
 train(TrainConfig(task={task!r}, failure={failure!r}, variant="M3", steps=10**6, seed=1,
                   library={lib!r}, checkpoint_every=32, episode_steps=20, progress=False,
-                  tensorboard=False, overrides=dict(TINY_PPO)), base={base!r})
+                  tensorboard=False, algo={algo!r}, overrides={overrides!r}), base={base!r})
 """
+SAC_TINY = {"learning_starts": 20, "batch_size": 16, "buffer_size": 1000}
 
 
 def wait_for_checkpoint(proc, folder, steps: int = 1, timeout: float = 120) -> None:
@@ -129,9 +130,12 @@ def wait_for_checkpoint(proc, folder, steps: int = 1, timeout: float = 120) -> N
         time.sleep(0.2)
 
 
-def test_resume_after_sigkill_continues_from_the_last_checkpoint(tmp_path):
+@pytest.mark.parametrize("algo", ["ppo", "sac"])  # SAC also restores its replay buffer and
+def test_resume_after_sigkill_continues_from_the_last_checkpoint(tmp_path, algo):  # entropy
     lib = tmp_path / "lib"
-    code = KILLED_RUN.format(here=str(HERE), task=TASK, failure=FAILURE, lib=str(lib), base=BASE)
+    overrides = dict(TINY_PPO) if algo == "ppo" else SAC_TINY
+    code = KILLED_RUN.format(here=str(HERE), task=TASK, failure=FAILURE, lib=str(lib), base=BASE,
+                             algo=algo, overrides=overrides)
     proc = subprocess.Popen([sys.executable, "-c", code], cwd=os.getcwd(),
                             stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
     folder = PolicyLibrary(lib).path(EntryKey(TASK, FAILURE, "M3", 1)) / "checkpoints"
@@ -145,9 +149,9 @@ def test_resume_after_sigkill_continues_from_the_last_checkpoint(tmp_path):
     last = found[-1].steps
     assert len(found) <= checkpoint.KEEP
     entry = train(config(lib, variant="M3", seed=1, steps=last + 64, resume=True,
-                         tensorboard=False), base=BASE)
+                         tensorboard=False, algo=algo, overrides=overrides), base=BASE)
     assert entry.meta["resumed_from"] == last
-    assert entry.steps == last + 64
+    assert entry.steps == last + 64 and entry.meta["learner"] == algo
 
 
 def test_unfinished_run_needs_resume(tmp_path):
