@@ -101,8 +101,9 @@ Expr = Annotated[
     Field(discriminator="node"),
 ]
 
-for _m in (Vector, Unary, Binary, Member, Call, Quantifier):
-    _m.model_rebuild()
+# Vector, Unary, Binary, Member, Call and Quantifier name ``Expr`` before it exists; with
+# defer_build pydantic resolves it when a model is first validated (the Spec that holds them
+# builds them all then), so nothing is rebuilt here at import, where a check's cold start pays.
 
 
 # ---- top-level declarations -----------------------------------------------------------------

@@ -145,6 +145,18 @@ def test_check_never_imports_the_simulator_or_the_trainer():
     assert out.stdout.strip().splitlines()[-1] == "0 []"
 
 
+def test_the_compile_trace_does_not_import_the_formatter():
+    # the trace prints gate expressions with recospec.lang.fmt.expr; the printer behind
+    # `recospec fmt` (and what it imports) would only lengthen every check's cold start
+    code = (
+        "import sys; from recospec.cli import main; "
+        f"rc = main(['check', {str(EXAMPLE)!r}]); "
+        "print(rc, 'recospec.lang.fmt.printer' in sys.modules, 'recospec.lang.fmt.expr' in sys.modules)"
+    )
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    assert out.stdout.strip().splitlines()[-1] == "0 False True"
+
+
 def test_python_dash_m_recospec_runs(tmp_path):
     out = subprocess.run([sys.executable, "-m", "recospec", "check", "-q", str(EXAMPLE)],
                          capture_output=True, text=True, check=False)
