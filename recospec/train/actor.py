@@ -45,7 +45,7 @@ class ResidualActor:
         weights of ``model.zip`` (read with ``torch.load(weights_only=True)``; the zip's
         pickled members are never read) and the statistics of ``vecnormalize.json``."""
         from recospec.errors import RecoError
-        from recospec.train import safe_models
+        from recospec.train import safe_models, safe_resume
 
         model_path = entry.path / "model.zip"
         learner = entry.meta.get("learner")
@@ -62,7 +62,7 @@ class ResidualActor:
 
         private = not entry.trusted
         try:
-            safe_models.refuse_legacy(entry.path, ("vecnormalize",)
+            safe_resume.refuse_legacy(entry.path, ("vecnormalize",)
                                       if (entry.path / safe_models.NORMALIZER).is_file() else ())
             model = safe_models.load_policy(model_path, learner, net_arch, device=device,
                                             private=private)

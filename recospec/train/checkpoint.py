@@ -22,7 +22,7 @@ from pathlib import Path
 from typing import Any
 
 from recospec import safeio
-from recospec.train import safe_models
+from recospec.train import safe_models, safe_resume
 
 KEEP = 2
 MARKER = "checkpoint.json"
@@ -69,8 +69,8 @@ def save(folder: Path, model, venv, steps: int, meta: dict[str, Any]) -> Checkpo
         if venv is not None and hasattr(venv, "obs_rms"):
             safe_models.save_normalizer(venv, tmp / safe_models.NORMALIZER)
         if getattr(model, "replay_buffer", None) is not None:
-            safe_models.save_replay_buffer(model, tmp / safe_models.REPLAY)
-        safe_models.save_rng(tmp / safe_models.RNG)
+            safe_resume.save_replay_buffer(model, tmp / safe_models.REPLAY)
+        safe_resume.save_rng(tmp / safe_models.RNG)
         full = {**meta, "steps": int(steps)}
         write_json_atomic(tmp / MARKER, full)
         os.chmod(tmp, 0o755 & ~safeio.umask())
@@ -128,4 +128,4 @@ def latest(folder: Path) -> Checkpoint | None:
 
 def load_rng(ckpt: Checkpoint, *, private: bool = True) -> None:
     if ckpt.rng.is_file():
-        safe_models.load_rng(ckpt.rng, private=private)
+        safe_resume.load_rng(ckpt.rng, private=private)

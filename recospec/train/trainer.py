@@ -21,7 +21,7 @@ from typing import Any
 from recospec.errors import RecoError, UsageError
 from recospec.lang.specindex import load_task_spec
 from recospec.ports import resolve_factory as resolve
-from recospec.train import lock, safe_models
+from recospec.train import lock, safe_models, safe_resume
 from recospec.train.config import TrainConfig
 from recospec.train.library import Entry, LibraryError, PolicyLibrary
 
@@ -236,8 +236,8 @@ def _train_locked(config: TrainConfig, library: PolicyLibrary, spec, reward, *, 
     if last is not None:
         venv = _normalize(config, venv, hp)
         model = build_model(config, venv, tb_dir, device)
-        try:  # rebuilt from our config, then filled with data only (train/safe_models.py)
-            safe_models.restore_checkpoint(last, model, venv, device=device)
+        try:  # rebuilt from our config, then filled with data only (train/safe_models.py, train/safe_resume.py)
+            safe_resume.restore_checkpoint(last, model, venv, device=device)
         except RecoError as exc:
             raise LibraryError(f"expected a readable checkpoint in {last.path}, found {exc}; "
                                "remove that folder to resume from the one before it") from None

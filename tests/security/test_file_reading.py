@@ -193,7 +193,7 @@ def test_every_file_read_goes_through_safeio():
             if name == "open" and owner_name in ("self", "conn", "zf", "zipfile", "archive"):
                 continue  # a connection, or a member of a zip already read through safeio
             if name == "load_replay_buffer" and owner is None:
-                continue  # recospec.train.safe_models' own, not SB3's pickle loader
+                continue  # recospec.train.safe_resume's own, not SB3's pickle loader
             if (rel, name) not in _ALLOWED:
                 found.append(f"{rel}:{node.lineno}: {owner_name + '.' if owner_name else ''}{name}()")
     assert found == [], "read files through recospec.safeio:\n" + "\n".join(found)

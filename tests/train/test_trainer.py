@@ -234,7 +234,8 @@ def test_resume_refuses_a_checkpoint_made_for_another_run(tmp_path):
 def test_resume_with_another_learner_is_refused_before_training(tmp_path):
     lib = tmp_path / "lib"
     folder = PolicyLibrary(lib).path(EntryKey(TASK, FAILURE, "M4", 0)) / "checkpoints"
-    code = KILLED_RUN.format(here=str(HERE), task=TASK, failure=FAILURE, lib=str(lib), base=BASE)
+    code = KILLED_RUN.format(here=str(HERE), task=TASK, failure=FAILURE, lib=str(lib), base=BASE,
+                             algo="ppo", overrides=dict(TINY_PPO))
     code = code.replace('variant="M3", steps=10**6, seed=1', 'variant="M4", steps=10**6, seed=0')
     proc = subprocess.Popen([sys.executable, "-c", code], stdout=subprocess.DEVNULL,
                             stderr=subprocess.PIPE)
