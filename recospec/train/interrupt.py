@@ -32,12 +32,14 @@ def check() -> None:
 @contextmanager
 def latched() -> Iterator[None]:
     """SIGINT raises as usual and is also remembered until the block ends (main thread only;
-    elsewhere Python's own handling stays)."""
+    elsewhere Python's own handling stays). A SIGINT that is ignored stays ignored: a shell
+    starts background jobs (``recospec train ... &``) that way, so that a Ctrl-C at the
+    terminal does not reach them, and Python itself keeps such an ignore at startup."""
     global _pending
-    if threading.current_thread() is not threading.main_thread():
+    previous = signal.getsignal(signal.SIGINT)
+    if threading.current_thread() is not threading.main_thread() or previous is signal.SIG_IGN:
         yield
         return
-    previous = signal.getsignal(signal.SIGINT)
     _pending = False
     signal.signal(signal.SIGINT, _handler)
     try:

@@ -202,7 +202,10 @@ def test_ctrl_c_in_the_cli_says_how_to_resume_and_resume_finishes(tmp_path):
            "--episode-steps", "20", "--library", str(lib), "--base", BASE, "--no-tensorboard",
            *[x for kv in TINY_PPO.items() for x in ("--set", f"{kv[0]}={kv[1]}")]]
     env = {**os.environ, "PYTHONPATH": os.pathsep.join([str(HERE), os.environ.get("PYTHONPATH", "")])}
-    proc = subprocess.Popen(cmd, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
+    # SIGINT handled as in a terminal, even when the tests run as a background job (which
+    # starts with it ignored, an ignore the trainer keeps: recospec/train/interrupt.py)
+    proc = subprocess.Popen(cmd, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE,
+                            preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
     folder = PolicyLibrary(lib).path(EntryKey(TASK, FAILURE, "M4", 2)) / "checkpoints"
     try:
         wait_for_checkpoint(proc, folder)
