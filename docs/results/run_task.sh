@@ -11,8 +11,8 @@
 #
 # CHECK_FAILURE gets the learning check (M3 and M4 on 4 paired seeds, issue 13) and M2 on 3;
 # OTHER_FAILURE gets M2, M3 and M4 on 3 seeds. Then the paired comparison, the evaluation with
-# the dispatcher and the policy library in the loop (detector confusion on and off) and the
-# training curves. BUDGET is fixed before any run is read: 122,880 env steps (120 rollouts of
+# the dispatcher and the policy library in the loop (detector confusion on and off, and the
+# perfect detector) and the training curves. BUDGET is fixed before any run is read: 122,880 env steps (120 rollouts of
 # the cpu preset's 2 x 512 steps), the order of the ~120k steps residual PPO needed to learn a
 # fixable weakness here (shared/facts.md). TRIALS, fixed before any evaluation: 100 per method
 # and seed, the failures in turn (50 each), so each method meets 150 scenes per failure over its
@@ -42,8 +42,13 @@ recospec library compare --library "$LIB" --task "$TASK" --failure "$CHECK" \
 recospec train "${COMMON[@]}" --failure "$CHECK" --variant M2 --seed 0 1 2
 recospec train "${COMMON[@]}" --failure "$OTHER" --variant M2 M3 M4 --seed 0 1 2
 
+# the curves first: they need only the training, and a session can end during the evaluations
+recospec library curves --library "$LIB" --task "$TASK" --out "$OUT" --bin 8192
+
 EV=(--task "$TASK" --failure "$CHECK" "$OTHER" --method M1 M2 M3 M4 --seed 0 1 2
     --trials 100 --interval 10 --library "$LIB" --workers 2 --out "$OUT")  # 50 per failure (in turn)
 recospec evaluate "${EV[@]}" --confusion on --name "$TASK"
 recospec evaluate "${EV[@]}" --confusion off --name "${TASK}_confusion_off"
-recospec library curves --library "$LIB" --task "$TASK" --out "$OUT" --bin 8192
+# added 22 Dec 2026, before soda's run: the perfect detector, so that the table also says what
+# the residuals do when detection does not switch them off (docs/results/README.md, toolbox)
+recospec evaluate "${EV[@]}" --detector declared --name "${TASK}_declared"
