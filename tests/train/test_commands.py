@@ -105,3 +105,16 @@ def test_evaluate_refuses_repeats_and_bad_detectors_before_anything_runs(tmp_pat
     code = main(argv + extra)
     assert code == 2 and words in capsys.readouterr().err
     assert not any(tmp_path.iterdir())
+
+
+def test_the_plot_title_names_the_detector_that_ran():
+    from argparse import Namespace
+
+    from recospec.cli.commands.evaluate import plot_title
+    from recospec.train import evaluation
+
+    args = Namespace(task="soda_can_disposal", trials=100, confusion="on")
+    assert plot_title(args, evaluation.DEFAULT_DETECTOR).endswith("detector confusion on")
+    declared = plot_title(args, evaluation.DECLARED_DETECTOR)
+    assert declared.endswith("perfect detector (declared)") and "confusion" not in declared
+    assert plot_title(args, "mypkg.det:make").endswith("detector mypkg.det:make")

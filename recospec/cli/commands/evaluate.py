@@ -123,12 +123,24 @@ def _run(args: argparse.Namespace) -> int:
     report.write_csv(summaries, out / f"{name}.csv")
     report.write_trials_csv(results, out / f"{name}_trials.csv")
     (out / f"{name}.md").write_text(report.markdown(summaries))
-    report.plot(summaries, out / f"{name}.png",
-                title=f"{args.task}: {args.trials} trials per method and seed, "
-                      f"detector confusion {args.confusion}")
+    report.plot(summaries, out / f"{name}.png", title=plot_title(args, detector))
     evaluation.record_in_library(results, library, name)
     from recospec.cli.output import echo
 
     echo(report.markdown(summaries))
     echo(f"wrote {out / name}.csv, .md, .png and {name}_trials.csv")
     return 0
+
+
+def plot_title(args, detector: str) -> str:
+    """The plot's title names the detector that ran: ``--confusion`` means something only for
+    the simulator-state detector (the declared one is perfect, a custom one is its own)."""
+    from recospec.train import evaluation
+
+    if detector == evaluation.DEFAULT_DETECTOR:
+        seen = f"detector confusion {args.confusion}"
+    elif detector == evaluation.DECLARED_DETECTOR:
+        seen = "perfect detector (declared)"
+    else:
+        seen = f"detector {detector}"
+    return f"{args.task}: {args.trials} trials per method and seed, {seen}"
