@@ -12,9 +12,9 @@
 # CHECK_FAILURE gets the learning check (M3 and M4 on 4 paired seeds, issue 13) and M2 on 3;
 # OTHER_FAILURE gets M2, M3 and M4 on 3 seeds. Then the paired comparison, the evaluation with
 # the dispatcher and the policy library in the loop (detector confusion on and off, and the
-# perfect detector) and the training curves. BUDGET is fixed before any run is read: 122,880 env steps (120 rollouts of
-# the cpu preset's 2 x 512 steps), the order of the ~120k steps residual PPO needed to learn a
-# fixable weakness here (shared/facts.md). TRIALS, fixed before any evaluation: 100 per method
+# perfect detector) and the training curves. BUDGET is fixed before any run is read: 122,880
+# env steps (120 rollouts of the cpu preset's 2 x 512 steps), the order of the ~120k steps
+# residual PPO needed to learn a fixable weakness here (shared/facts.md). TRIALS, fixed before any evaluation: 100 per method
 # and seed, the failures in turn (50 each), so each method meets 150 scenes per failure over its
 # 3 seeds (the issue: at least 20 per method, seed and failure; about 100 scenes, not 20).
 set -euo pipefail
