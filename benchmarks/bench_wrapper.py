@@ -78,7 +78,11 @@ class _Clock(gym.Wrapper):
 
 
 def inside(args, steps: np.ndarray) -> None:
-    """The wrapper's own time per step, measured around the inner step in the same calls."""
+    """The wrapper's own time per step, measured around the inner step in the same calls.
+
+    Only steps are timed, as in the interleaved table. (Until 24 Dec 2026 the episode-end
+    resets were inside the timed loop, so the resets (11-17 us per step on 24 Dec, spread
+    over the 50-step episodes) counted as the wrapper's own time.)"""
     print("\nthe wrapper's own share of each wrapped step (same calls, no cross-env noise):")
     for name, make_adapter, info in (("MuJoCo adapter", fetch_mujoco_adapter, "terms"),
                                      ("obs adapter", fetch_obs_adapter, "terms"),
@@ -87,12 +91,13 @@ def inside(args, steps: np.ndarray) -> None:
         clock = _Clock(gym.make(ENV))
         env = RecoRewardWrapper(clock, reward(), make_adapter(), info=info)
         env.reset(seed=0)
-        start = time.perf_counter()
-        for a in steps:
+        total, now = 0.0, time.perf_counter
+        for a in steps:  # steps only: an episode-end reset (the inner env's too) is not timed
+            start = now()
             _, _, terminated, truncated, _ = env.step(a)
+            total += now() - start
             if terminated or truncated:
                 env.reset()
-        total = time.perf_counter() - start
         own = total - clock.seconds
         print(f"  {name:15} env step {clock.seconds / len(steps) * 1e6:7.1f} us, wrapper "
               f"{own / len(steps) * 1e6:5.1f} us per step: {100 * own / clock.seconds:.2f}% on top")
