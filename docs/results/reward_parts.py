@@ -16,17 +16,7 @@ import statistics
 import sys
 from pathlib import Path
 
-from recospec import safeio
 from recospec.train import tb_events
-
-
-def reward_tags(data: bytes, where: str) -> set[str]:
-    """The ``reco/`` tags an event file holds (its records decoded once, as tb_events does)."""
-    from tensorboard.compat.proto import event_pb2
-
-    return {value.tag for payload in tb_events.records(data, where)
-            for value in event_pb2.Event.FromString(payload).summary.value
-            if value.tag.startswith("reco/")}
 
 
 def entry_points(seed_dir: Path) -> dict[str, list[tuple[int, float]]]:
@@ -34,9 +24,8 @@ def entry_points(seed_dir: Path) -> dict[str, list[tuple[int, float]]]:
     resumed run's repeated steps: the later value wins, as in recospec library curves)."""
     found: dict[str, list[tuple[int, float]]] = {}
     for path in sorted((seed_dir / "tb").rglob("events.out.tfevents.*")):
-        data = safeio.read_bytes(path, limit=tb_events.MAX_EVENT_FILE_BYTES,
-                                 what="TensorBoard event file", private=True)
-        for tag, points in tb_events.scalars(data, reward_tags(data, str(path)), str(path)).items():
+        for tag, points in tb_events.read_scalars(path, set(), private=True,
+                                                  prefix="reco/").items():
             found.setdefault(tag, []).extend(points)
     return {tag: sorted(dict(points).items()) for tag, points in found.items()}
 

@@ -52,8 +52,10 @@ def records(data: bytes, where: str) -> list[bytes]:
     return out
 
 
-def scalars(data: bytes, tags: set[str], where: str) -> dict[str, list[tuple[int, float]]]:
-    """Every finite (step, value) of ``tags`` in one event file's bytes, in file order."""
+def scalars(data: bytes, tags: set[str], where: str, *,
+            prefix: str | None = None) -> dict[str, list[tuple[int, float]]]:
+    """Every finite (step, value) of ``tags`` in one event file's bytes, in file order; with
+    ``prefix``, also of every tag that starts with it (found as the file is read)."""
     from google.protobuf.message import DecodeError
     from tensorboard.compat.proto import event_pb2
     from tensorboard.util import tensor_util
@@ -67,7 +69,9 @@ def scalars(data: bytes, tags: set[str], where: str) -> dict[str, list[tuple[int
                                  f"undecodable ({exc})") from None
         for value in event.summary.value:
             if value.tag not in out:
-                continue
+                if prefix is None or not value.tag.startswith(prefix):
+                    continue
+                out[value.tag] = []
             kind = value.WhichOneof("value")
             if kind == "simple_value":
                 number = float(value.simple_value)
@@ -87,8 +91,9 @@ def scalars(data: bytes, tags: set[str], where: str) -> dict[str, list[tuple[int
     return out
 
 
-def read_scalars(path: Path, tags: set[str], *, private: bool) -> dict[str, list[tuple[int, float]]]:
+def read_scalars(path: Path, tags: set[str], *, private: bool,
+                 prefix: str | None = None) -> dict[str, list[tuple[int, float]]]:
     """:func:`scalars` of the event file at ``path``, read safely."""
     data = safeio.read_bytes(path, limit=MAX_EVENT_FILE_BYTES, what="TensorBoard event file",
                              private=private)
-    return scalars(data, tags, str(path))
+    return scalars(data, tags, str(path), prefix=prefix)

@@ -78,3 +78,11 @@ def test_a_corrupt_length_or_payload_is_our_error(tmp_path):
     garbage = good[:12] + b"\xff" * length + good[12 + length:]
     with pytest.raises(tb_events.EventFileError, match="record 0 undecodable"):
         tb_events.scalars(garbage, TAGS, "x")
+
+
+def test_a_prefix_collects_every_tag_it_starts_without_naming_them(tmp_path):
+    path = _write(tmp_path, [(1, 0.5), (2, 0.25)], new_style=False)
+    named = tb_events.read_scalars(path, TAGS, private=True)
+    found = tb_events.read_scalars(path, set(), private=True, prefix="episode/")
+    assert found == {t: v for t, v in named.items() if t.startswith("episode/") and v}
+    assert tb_events.read_scalars(path, set(), private=True, prefix="nothing/") == {}
